@@ -1,0 +1,64 @@
+"""The ``cosim`` command line: one sub-command per module in :mod:`cosim.commands`."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from controllers.errors import CosimError
+
+__all__ = ["main"]
+
+#: sub-command name -> module in cosim.commands holding its ``add_parser``
+COMMANDS: dict[str, str] = {
+    "design": "design",
+    "export-fmu": "export_fmu",
+    "sysid": "sysid",
+    "scene-check": "scene_check",
+    "run": "run",
+    "sweep": "sweep",
+    "reproduce": "reproduce",
+    "bench": "bench",
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the argument parser with every sub-command whose module exists."""
+    parser = argparse.ArgumentParser(
+        prog="cosim",
+        description="Preview force control for robot contour following: design, FMU export, "
+        "pybullet co-simulation.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, module in COMMANDS.items():
+        try:
+            mod = importlib.import_module(f"cosim.commands.{module}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"cosim.commands.{module}":
+                continue  # sub-command not built yet
+            raise
+        mod.add_parser(sub, name)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit status (0 on success)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except CosimError as exc:
+        print(f"cosim {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"cosim {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
