@@ -84,7 +84,7 @@ class _JsonDesign:
         return hashlib.sha256(self.to_json(indent=None).encode()).hexdigest()
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]):  # noqa: ANN206
+    def from_dict(cls, data: Mapping[str, Any]):
         """Inverse of :meth:`to_dict`; raises CosimError on a malformed mapping."""
         if data.get("kind") != cls.kind:
             raise CosimError(f"not a {cls.kind} design (kind = {data.get('kind')!r})")
@@ -101,7 +101,7 @@ class _JsonDesign:
         return cls(**kwargs)
 
     @classmethod
-    def from_json(cls, text: str):  # noqa: ANN206
+    def from_json(cls, text: str):
         """Inverse of :meth:`to_json`."""
         try:
             data = json.loads(text)

@@ -25,11 +25,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from controllers.errors import CosimError
+from controllers.riccati import solve_dare
 
-__all__ = ["NoiseModel", "PAPER_NOISE", "kalman_gain"]
+__all__ = ["PAPER_NOISE", "NoiseModel", "kalman_gain"]
 
 
 @dataclass(frozen=True)
@@ -78,9 +78,6 @@ def kalman_gain(
     n = Phi.shape[0]
     W = noise.process_var * np.outer(Gamma, Gamma)
     V = noise.measurement_var
-    try:
-        P = scipy.linalg.solve_discrete_are(Phi.T, H.reshape(n, 1), W, np.array([[V]]))
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise CosimError(f"the estimator Riccati equation has no stabilising solution: {exc}") from exc
+    P = solve_dare(Phi.T, H.reshape(n, 1), W, np.array([[V]]), "the estimator Riccati equation")
     L = P @ H / (H @ P @ H + V)
     return L, P

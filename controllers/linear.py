@@ -65,15 +65,16 @@ def design_lead_lag(arm: ArmModel, zeta: float = 0.707, wn: float | None = None)
     (default 0.707), i.e. at ``z = exp(T (-zeta wn ± j wn sqrt(1 - zeta^2)))``.
 
     The condition ``(s - zp) + Kc (s - z0) G(s) = 0`` at the target ``s`` is one complex linear
-    equation in the two real unknowns Kc and zp. For eq. (17) the rule gives
+    equation in the two real unknowns Kc and zp. Where that target would need an unstable
+    compensator pole or leave the loop unstable, wn is lowered in steps of 10 % of its
+    default (down to a tenth) and the first stable design is returned. For eq. (17) the rule gives
     D(z) = 24.89 (z - 0.5890)/(z + 0.2689); the paper's root-locus design (eq. 21) is
     28.50 (z - 0.5890)/(z + 0.5650), whose dominant pair has zeta = 0.86, wn = 20.2 rad/s.
 
     Raises
     ------
     CosimError
-        If the parameters are out of range, or the result has an unstable compensator pole
-        or an unstable closed loop.
+        If the parameters are out of range, or no stable design is found.
     """
     if not (0.0 < zeta < 1.0):
         raise CosimError(f"damping ratio zeta must be in (0, 1), got {zeta}")
@@ -85,22 +86,25 @@ def design_lead_lag(arm: ArmModel, zeta: float = 0.707, wn: float | None = None)
         wn = -math.log(z0) / T
     if not (math.isfinite(wn) and wn > 0.0):
         raise CosimError(f"natural frequency wn must be finite and > 0 rad/s, got {wn}")
-    s = cmath.exp(complex(-zeta * wn * T, wn * T * math.sqrt(1.0 - zeta * zeta)))
     Gn, Gd = plant_tf(arm)
+    # the rule's target may be out of a first-order lead/lag's reach for a fast arm: slow the
+    # target down in 10 % steps (to at most a tenth) until D(z) and the loop are stable
+    for factor in np.linspace(1.0, 0.1, 10):
+        D = _place(Gn, Gd, z0, zeta, wn * factor, T)
+        if D is not None and abs(D.pole) < 1.0 and np.max(
+            np.abs(closed_loop_poles(D.num, D.den, arm))
+        ) < 1.0:
+            return D
+    raise CosimError(
+        f"no first-order lead/lag with zeta = {zeta} and wn <= {wn:.4g} rad/s gives a stable "
+        "compensator and loop for this arm; give D(z) explicitly"
+    )
+
+
+def _place(Gn: np.ndarray, Gd: np.ndarray, z0: float, zeta: float, wn: float, T: float) -> LeadLag | None:
+    s = cmath.exp(complex(-zeta * wn * T, wn * T * math.sqrt(1.0 - zeta * zeta)))
     w = (s - z0) * np.polyval(Gn, s) / np.polyval(Gd, s)
     if abs(w.imag) < 1e-15:
-        raise CosimError("the target pole cannot be placed with a first-order lead/lag")
+        return None
     Kc = -s.imag / w.imag
-    zp = s.real + Kc * w.real
-    D = LeadLag(gain=float(Kc), zero=float(z0), pole=float(zp))
-    if abs(zp) >= 1.0:
-        raise CosimError(
-            f"the lead/lag for zeta = {zeta}, wn = {wn:.4g} rad/s needs an unstable compensator "
-            f"pole ({zp:.4g}); choose a slower wn or a different zeta"
-        )
-    if np.max(np.abs(closed_loop_poles(D.num, D.den, arm))) >= 1.0:
-        raise CosimError(
-            f"the lead/lag for zeta = {zeta}, wn = {wn:.4g} rad/s leaves the loop unstable; "
-            "choose a slower wn"
-        )
-    return D
+    return LeadLag(gain=float(Kc), zero=float(z0), pole=float(s.real + Kc * w.real))

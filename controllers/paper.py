@@ -17,8 +17,8 @@ from controllers.plant import ArmModel, StateSpace, arm_from_zpk
 __all__ = [
     "PAPER_ARM",
     "PAPER_D",
-    "PAPER_NP",
     "PAPER_NOISE",
+    "PAPER_NP",
     "PAPER_RHO",
     "PAPER_T",
     "PRINTED",

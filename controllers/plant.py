@@ -16,9 +16,9 @@ __all__ = [
     "arm_from_mapping",
     "arm_from_tf",
     "arm_from_zpk",
-    "plant_tf",
-    "plant_state_space",
     "observer_canonical",
+    "plant_state_space",
+    "plant_tf",
 ]
 
 #: below this |leading denominator coefficient| a transfer function is degenerate
@@ -30,7 +30,7 @@ def _finite_array(name: str, values: Sequence[float] | np.ndarray, dtype: type =
         arr = np.asarray(values, dtype=dtype)
     except (TypeError, ValueError) as exc:
         raise CosimError(f"{name} must be a list of numbers, got {values!r}") from exc
-    if arr.ndim != 1 or arr.size == 0 and name.endswith("coefficients"):
+    if arr.ndim != 1 or (arr.size == 0 and name.endswith("coefficients")):
         raise CosimError(f"{name} must be a non-empty 1-D list of numbers")
     if not np.all(np.isfinite(arr)):
         raise CosimError(f"{name} contains a non-finite value (NaN or inf): {arr.tolist()}")

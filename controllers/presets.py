@@ -13,7 +13,14 @@ from controllers.design import (
     make_preview_design,
 )
 from controllers.kalman import NoiseModel
-from controllers.paper import PAPER_ARM, PAPER_D, PAPER_NOISE, PAPER_NP, PAPER_RHO, paper_state_space
+from controllers.paper import (
+    PAPER_ARM,
+    PAPER_D,
+    PAPER_NOISE,
+    PAPER_NP,
+    PAPER_RHO,
+    paper_state_space,
+)
 from controllers.plant import ArmModel
 from controllers.preview import PreviewGains
 

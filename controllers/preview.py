@@ -22,16 +22,17 @@ import numpy as np
 import scipy.linalg
 
 from controllers.errors import CosimError
+from controllers.riccati import solve_dare
 
 __all__ = [
     "MAX_PREVIEW",
     "PreviewGains",
-    "preview_servo_model",
-    "lqr_gain",
-    "preview_gains",
     "design_preview_gains",
     "existence_products",
     "finite_horizon_gains",
+    "lqr_gain",
+    "preview_gains",
+    "preview_servo_model",
 ]
 
 #: largest preview length accepted (a 14 s look-ahead at T = 28 ms)
@@ -95,10 +96,8 @@ def lqr_gain(Phi: np.ndarray, Gamma: np.ndarray, H: np.ndarray, rho: float) -> t
     rho = _check_rho(rho)
     n = Phi.shape[0]
     _check_stabilisable_detectable(Phi, Gamma, H)
-    try:
-        S = scipy.linalg.solve_discrete_are(Phi, Gamma.reshape(n, 1), rho * np.outer(H, H), np.eye(1))
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise CosimError(f"the steady-state Riccati equation (8) has no stabilising solution: {exc}") from exc
+    S = solve_dare(Phi, Gamma.reshape(n, 1), rho * np.outer(H, H), np.eye(1),
+                   "the steady-state Riccati equation (8)")
     K = (Gamma @ S @ Phi) / (Gamma @ S @ Gamma + 1.0)
     return S, K
 
@@ -112,13 +111,13 @@ def _check_stabilisable_detectable(Phi: np.ndarray, Gamma: np.ndarray, H: np.nda
             continue
         M = Phi - lam * np.eye(n)
         ctrb = np.linalg.svd(np.column_stack([M, Gamma]), compute_uv=False)
-        if ctrb[-1] < 1e-10 * scale:
+        if ctrb[-1] < 1e-6 * scale:
             raise CosimError(
                 f"the plant is not stabilisable: its mode z = {lam:.6g} (|z| >= 1) is not "
                 "reached by the input; check the arm model for a pole-zero cancellation"
             )
         obsv = np.linalg.svd(np.vstack([M, H]), compute_uv=False)
-        if obsv[-1] < 1e-10 * scale:
+        if obsv[-1] < 1e-6 * scale:
             raise CosimError(
                 f"the plant is not detectable: its mode z = {lam:.6g} (|z| >= 1) does not "
                 "show in the force; check the arm model for a pole-zero cancellation"
@@ -216,15 +215,15 @@ def finite_horizon_gains(
     QC = rho * np.outer(C, C)
     S = QC.copy()
     Ksys = np.zeros(n + m)
-    for it in range(1, max_iter + 1):
+    iterations = 0
+    while iterations < max_iter:
+        iterations += 1
         SB = S @ B
         Ksys_new = (SB @ A) / (B @ SB + 1.0)
         S = A.T @ S @ A - np.outer(A.T @ SB, SB @ A) / (B @ SB + 1.0) + QC
         # K_sys only depends on S11 and S12, which converge even if S22 does not (eq. 10)
-        if np.allclose(Ksys_new, Ksys, rtol=rtol, atol=rtol * np.max(np.abs(Ksys_new))):
-            Ksys = Ksys_new
-            break
+        done = np.allclose(Ksys_new, Ksys, rtol=rtol, atol=rtol * np.max(np.abs(Ksys_new)))
         Ksys = Ksys_new
-    else:
-        raise CosimError(f"the recursion of eq. (7) did not converge in {max_iter} steps")
-    return Ksys[:n], Ksys[n + 1 :], it
+        if done:
+            return Ksys[:n], Ksys[n + 1 :], iterations
+    raise CosimError(f"the recursion of eq. (7) did not converge in {max_iter} steps")
