@@ -1,0 +1,227 @@
+"""The simulated robot position controller: Cartesian set-points every T, dynamics of eq. (17).
+
+What it models
+--------------
+The paper's PUMA 560 is driven through VAL-II: a Cartesian position set-point every
+``T = 28 ms`` (35 Hz), and the identified response from set-point to measured tool position
+is ``A(z)`` of eq. (17) (third order, two far zeros, unit DC gain; most of the response
+arrives two to three samples after the command). This class reproduces that for the pybullet
+arm, in three stages:
+
+1. **Trajectory shaping at the command rate** (per Cartesian axis): the set-point ``u(k)``
+   passes through a discrete filter equal to the target model (default :data:`EQ17`, gain
+   rescaled to ``A(1) = 1`` exactly; the printed numbers give 1.00006). Because ``A(z)`` is
+   strictly proper, ``r(k+1)`` -- the position the tool must reach at the *next* sample -- is
+   known as soon as ``u(k)`` arrives. This filter is where all of eq. (17)'s dynamics, the
+   real controller's latency included, live.
+2. **Sub-sample interpolation at the physics rate**: between samples the Cartesian reference
+   moves linearly from ``r(k)`` to ``r(k+1)``; the tool orientation is held fixed in the
+   world (the paper's approach 2; default tool pointing down, tcp frame world-aligned).
+3. **Closed-form IK + stiff joint servo**: every physics sub-step the reference pose goes
+   through :func:`bullet_scene.kinematics.ik_config` (branch fixed at :meth:`reset`, accurate
+   to round-off), and pybullet's ``POSITION_CONTROL`` motor gets the joint target of this
+   sub-step *and the velocity feed-forward* ``(q_{i+1} - q_i) / dt``. With ``velocityGain = 1``
+   pybullet sets the joint velocity for the step to ``qd_ff + kp (q_i - q) / dt``, so the
+   joints land on ``q_{i+1}`` at the end of the step (``kp = 1``: dead-beat; the only residue
+   is the one-step effect of gravity and contact forces, ``~ a dt^2 / kp``: below 0.5 um at
+   the tcp for a 58 N push at 1 ms, see the tests). The torque authority is the URDF
+   ``effort`` (:data:`bullet_scene.urdf.SERVO_MAX_TORQUE`), far above what 10-50 N of
+   contact force needs, so contact does not deflect the arm measurably and the force loop sees
+   the contact stiffness alone.
+
+Why this design: the paper's controllers were designed for eq. (17), so the simulated arm
+must show eq. (17) at the sample instants, independent of the physics step; a physical joint
+servo tuned to give eq. (17) would couple the result to the link inertias, the pose and the
+physics step. Here the physics only adds the (measured, sub-micrometre) tracking residue, so
+identification (:mod:`bullet_scene.sysid`) recovers eq. (17) and halving the physics step
+changes it by far less than 1 %. A different arm can be simulated by passing its ``model``
+(e.g. a plant file written by ``cosim sysid``).
+
+Interface for the co-simulation master
+--------------------------------------
+::
+
+    ctrl = CartesianPositionController(robot, T=0.028, physics_dt=0.001)
+    ctrl.reset(tcp_xyz)                 # arm at tcp_xyz via IK, at rest, filter at rest
+    for k in range(n_samples):
+        y = robot.tcp_position()        # measured tcp at sample k (m, world)
+        ctrl.set_setpoint(u_k)          # Cartesian tcp set-point for sample k (m, world)
+        for _ in range(ctrl.substeps_per_sample):
+            ctrl.substep()              # joint targets of this physics sub-step
+            ...                         # contact forces (applyExternalForce) here
+            pybullet.stepSimulation(physicsClientId=cid)
+
+The master owns ``stepSimulation`` and must set pybullet's ``fixedTimeStep`` to
+``physics_dt`` (:meth:`configure_physics` does it). :meth:`set_setpoint` must be called once
+per sample, after the previous sample's ``substeps_per_sample`` sub-steps; calling it early
+raises ``RuntimeError`` (like an FMU refusing a doStep at the wrong time). Sub-steps beyond
+``substeps_per_sample`` hold the last reference.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pybullet as pb
+
+from bullet_scene.arm_model import EQ17, DiscreteTF
+from bullet_scene.kinematics import Q_WORK, IKConfig, ik, ik_config, wrist_from_tcp
+from bullet_scene.robot import Robot
+from controllers.errors import CosimError
+
+__all__ = ["CartesianPositionController"]
+
+
+class CartesianPositionController:
+    """Cartesian position controller of the simulated PUMA 560 (see the module docstring).
+
+    Parameters
+    ----------
+    robot : Robot
+        The arm (its pybullet client is used for everything).
+    T : float
+        Set-point period, s (the paper's 28 ms).
+    physics_dt : float
+        Physics step, s; ``T / physics_dt`` must be an integer.
+    model : DiscreteTF or dict, optional
+        Cartesian closed-loop dynamics to impose, same on x, y, z (default :data:`EQ17`).
+        A plant-file mapping is accepted. Its sample period must equal ``T``.
+    normalise_dc : bool
+        Rescale the model's gain so that ``A(1) = 1`` exactly (the arm reaches its set-point).
+    position_gain : float
+        pybullet ``positionGain`` of the joint servo, in (0, 1]; 1 is dead-beat.
+    tcp_rotation : array_like, shape (3, 3), optional
+        Orientation of the tcp frame in the world, held fixed; default world-aligned (tool
+        pointing straight down).
+    q_reference : sequence of float
+        Joint vector whose IK branch and 2*pi multiples the controller uses (default
+        :data:`bullet_scene.kinematics.Q_WORK`: right arm, elbow up).
+
+    Attributes
+    ----------
+    substeps_per_sample : int
+        Physics sub-steps per set-point period.
+    model : DiscreteTF
+        The imposed model (after normalisation).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        T: float = 0.028,
+        physics_dt: float = 0.001,
+        model: DiscreteTF | dict | None = None,
+        normalise_dc: bool = True,
+        position_gain: float = 1.0,
+        tcp_rotation: Any | None = None,
+        q_reference: Sequence[float] = Q_WORK,
+    ):
+        if not (T > 0 and physics_dt > 0):
+            raise CosimError("T and physics_dt must be positive")
+        n = round(T / physics_dt)
+        if n < 1 or abs(n * physics_dt - T) > 1e-9 * T:
+            raise CosimError(
+                f"T = {T} s must be an integer multiple of physics_dt = {physics_dt} s"
+            )
+        if not 0 < position_gain <= 1:
+            raise CosimError(f"position_gain must be in (0, 1], got {position_gain}")
+        if model is None:
+            model = EQ17
+        elif isinstance(model, dict):
+            model = DiscreteTF.from_mapping(model)
+        if abs(model.T - T) > 1e-12:
+            raise CosimError(f"model sample period {model.T} s differs from T = {T} s")
+        if normalise_dc:
+            model = model.with_dc_gain(1.0)
+        if not np.all(np.abs(model.poles) < 1):
+            raise CosimError("the imposed arm model must be stable (poles inside |z| < 1)")
+        self.robot = robot
+        self.T = float(T)
+        self.physics_dt = float(physics_dt)
+        self.substeps_per_sample = int(n)
+        self.model = model
+        self.position_gain = float(position_gain)
+        self._A, self._B, self._C, _ = model.state_space()
+        rot = np.eye(3) if tcp_rotation is None else np.asarray(tcp_rotation, dtype=float)
+        self._t_tcp = np.eye(4)
+        self._t_tcp[:3, :3] = rot
+        self._q_reference = np.asarray(q_reference, dtype=float)
+        self._config: IKConfig | None = None
+        self._x = np.zeros((self._A.shape[0], 3))
+        self._origin = np.zeros(3)
+        self._r0 = np.zeros(3)
+        self._r1 = np.zeros(3)
+        self._q_next = np.zeros(6)
+        self._i = 0
+
+    # set-up ---------------------------------------------------------------------------------
+    def configure_physics(self) -> None:
+        """Set pybullet's ``fixedTimeStep`` to ``physics_dt`` in the robot's client."""
+        pb.setPhysicsEngineParameter(fixedTimeStep=self.physics_dt,
+                                     physicsClientId=self.robot.cid)
+
+    def _pose(self, xyz: np.ndarray) -> np.ndarray:
+        t = self._t_tcp.copy()
+        t[:3, 3] = xyz
+        return wrist_from_tcp(t)
+
+    def ik(self, xyz: Any) -> np.ndarray:
+        """Joint vector putting the tcp at ``xyz`` (m) with the held orientation."""
+        t06 = self._pose(np.asarray(xyz, dtype=float))
+        if self._config is None:
+            q, self._config = ik(t06, self._q_reference)
+            return q
+        return ik_config(t06, self._config, self._q_next)
+
+    def reset(self, tcp_xyz: Any) -> np.ndarray:
+        """Put the arm at ``tcp_xyz`` (m, world), at rest, with the filter at rest there.
+
+        The IK branch is chosen here: the solution nearest ``q_reference`` within the joint
+        limits. Returns the joint vector.
+        """
+        xyz = np.asarray(tcp_xyz, dtype=float).reshape(3)
+        self._config = None
+        q = self.ik(xyz)
+        self.robot.reset_joints(q)
+        self._origin = xyz.copy()
+        self._x[:] = 0.0
+        self._r0 = xyz.copy()
+        self._r1 = xyz.copy()
+        self._q_next = q
+        self._i = self.substeps_per_sample
+        self.robot.set_position_targets(q, np.zeros(6), position_gain=self.position_gain)
+        return q
+
+    # run ------------------------------------------------------------------------------------
+    def set_setpoint(self, xyz: Any) -> None:
+        """Cartesian tcp set-point ``u(k)`` (m, world) for the coming sample period."""
+        if self._config is None:
+            raise RuntimeError("call reset() before set_setpoint()")
+        if self._i < self.substeps_per_sample:
+            raise RuntimeError(
+                f"set_setpoint() after {self._i} of {self.substeps_per_sample} sub-steps"
+            )
+        u = np.asarray(xyz, dtype=float).reshape(3) - self._origin
+        if not np.all(np.isfinite(u)):
+            raise CosimError(f"set-point must be finite, got {xyz!r}")
+        self._r0 = self._r1
+        self._x = self._A @ self._x + self._B @ u[None, :]
+        self._r1 = self._origin + (self._C @ self._x)[0]
+        self._i = 0
+
+    @property
+    def reference(self) -> np.ndarray:
+        """The shaped reference ``r(k+1)`` the tcp reaches at the end of this sample, m."""
+        return self._r1.copy()
+
+    def substep(self) -> None:
+        """Joint targets for the coming physics step (call before each ``stepSimulation``)."""
+        n = self.substeps_per_sample
+        q_now = self._q_next
+        i = min(self._i + 1, n)
+        self._q_next = self.ik(self._r0 + (i / n) * (self._r1 - self._r0))
+        qd = (self._q_next - q_now) / self.physics_dt
+        self.robot.set_position_targets(q_now, qd, position_gain=self.position_gain)
+        self._i = i
