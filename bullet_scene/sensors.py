@@ -1,0 +1,293 @@
+"""The scene's sensors: the wrist force/torque sensor and the look-ahead (preview) edge sensor.
+
+Force sensor
+------------
+pybullet's ``enableJointForceTorqueSensor`` on the fixed joint ``ft_sensor`` (``link_6`` →
+``sensor``) reports, after each physics step, the wrench the parent applies to the child, in the
+joint frame (moments about the child's centre of mass), including the weight and inertia of
+everything outboard of the sensor. :class:`WristForceSensor` rotates it to the world axes, which
+are the axes of the paper's tool frame {T} (approach 2: the tool orientation is fixed in the
+world), subtracts the reading taken at rest in free space (tare: removes the tool weight) and
+flips the sign, so that :meth:`WristForceSensor.read` returns **the force the workpiece exerts
+on the tool** — pointing from the edge toward the tool, ``f = K_t d n`` in steady state — plus
+seeded Gaussian noise. In steady state (tool at rest) this equals the contact force exactly;
+while the tool accelerates it also contains the tool's inertia force ``-m a``, as a real wrist
+sensor would.
+
+Preview sensor
+--------------
+The paper's preview sensor (a potentiometer running ahead of the tool) measures the edge
+position ahead. :class:`PreviewSensor` casts ``Np + 1`` horizontal rays with ``rayTestBatch``
+across the edge at the points ``q_i = p + i·Δ·t`` (``i = 0..Np``, ``p`` the roller centre,
+``t`` the current tangent, ``Δ = v T`` the distance travelled in one sample), each from
+``q_i + H n`` toward ``q_i - H n`` (``n`` the current outward normal). The rays test only the
+workpiece's collision group (``collisionFilterMask``) and a hit on any other body is discarded,
+so the robot can never be hit. With ``e_i`` the edge position along ``n`` relative to ``q_i``,
+the reading is
+
+    offsets[i-1] = e_i - e_0,   i = 1..Np
+
+the deviation of the edge ahead from where it would be if the contour continued straight from
+the edge under the tool now (zero on an aligned straight edge; **positive when the edge ahead
+comes toward the tool**, i.e. when it would raise the contact force by ``K_t·offset``), plus
+optional seeded noise. :func:`exact_preview` computes the same quantities from the exact edge
+geometry (for tests and cross-checks).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bullet_scene.workpieces import Workpiece
+
+__all__ = [
+    "WORKPIECE_RAY_GROUP",
+    "PreviewReading",
+    "PreviewSensor",
+    "WristForceSensor",
+    "exact_preview",
+    "preview_rays",
+]
+
+#: Collision filter group bit given to workpiece bodies; the preview rays test only this group.
+WORKPIECE_RAY_GROUP: int = 1 << 6
+
+
+@dataclass(frozen=True)
+class PreviewReading:
+    """One preview measurement.
+
+    Attributes
+    ----------
+    offsets : numpy.ndarray
+        Edge offsets ``e_i - e_0`` along the normal for ``i = 1..Np`` (m), noise included;
+        ``nan`` where a ray found no edge.
+    edge_now : float
+        ``e_0``: edge position under the tool along the normal, relative to the roller centre
+        (m; negative: the edge is on the material side, ``-e_0 = r - d``). ``nan`` if missed.
+    hits : numpy.ndarray
+        Hit points ``(Np + 1, 2)`` in the plane (m), ``nan`` rows for misses; row 0 is ``q_0``.
+    """
+
+    offsets: np.ndarray
+    edge_now: float
+    hits: np.ndarray
+
+
+def preview_rays(
+    position_xy, normal, tangent, spacing: float, n_points: int, half_length: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Ray starts and the look-ahead points of the preview sensor.
+
+    Returns
+    -------
+    starts : numpy.ndarray
+        ``q_i + H n`` for ``i = 0..Np``, shape ``(Np + 1, 2)``.
+    points : numpy.ndarray
+        ``q_i``, shape ``(Np + 1, 2)``.
+    """
+    p = np.asarray(position_xy, dtype=float)[:2]
+    n = np.asarray(normal, dtype=float)[:2]
+    t = np.asarray(tangent, dtype=float)[:2]
+    i = np.arange(n_points + 1, dtype=float)
+    q = p[None] + (i * spacing)[:, None] * t[None]
+    return q + half_length * n[None], q
+
+
+def _check(normal, tangent, spacing: float, n_points: int) -> None:
+    n = np.asarray(normal, dtype=float)[:2]
+    t = np.asarray(tangent, dtype=float)[:2]
+    if abs(np.linalg.norm(n) - 1) > 1e-6 or abs(np.linalg.norm(t) - 1) > 1e-6:
+        raise ValueError("normal and tangent must be unit vectors")
+    if abs(float(n @ t)) > 1e-6:
+        raise ValueError("normal and tangent must be perpendicular")
+    if not spacing >= 0 or n_points < 0:
+        raise ValueError("spacing >= 0 and n_points >= 0 required")
+
+
+def exact_preview(
+    workpiece: Workpiece,
+    position_xy,
+    normal,
+    tangent,
+    spacing: float,
+    n_points: int,
+    half_length: float = 0.15,
+) -> PreviewReading:
+    """The preview reading computed from the exact edge geometry (no noise).
+
+    Parameters are those of :meth:`PreviewSensor.measure`.
+    """
+    _check(normal, tangent, spacing, n_points)
+    starts, q = preview_rays(position_xy, normal, tangent, spacing, n_points, half_length)
+    n = np.asarray(normal, dtype=float)[:2]
+    lam = workpiece.ray_intersect(starts, np.broadcast_to(-n, starts.shape), 2 * half_length)
+    e = half_length - lam
+    hits = q + e[:, None] * n[None]
+    return PreviewReading(e[1:] - e[0], float(e[0]), hits)
+
+
+class PreviewSensor:
+    """Look-ahead edge sensor by pybullet ray casts against the workpiece body only.
+
+    Parameters
+    ----------
+    client : int
+        pybullet physics client id.
+    workpiece_body : int
+        Body id of the workpiece (its collision group must include
+        :data:`WORKPIECE_RAY_GROUP`).
+    z : float
+        Height of the rays (the edge's mid-plane, the tcp height), m.
+    half_length : float
+        ``H``: the rays run from ``H`` in front of the look-ahead point to ``H`` behind it along
+        the normal (m); edges further than ``H`` from the straight continuation are missed.
+    noise_std : float
+        Standard deviation of Gaussian noise added to each offset, m (default 0).
+    rng : numpy.random.Generator, optional
+        Noise source (seeded by the caller); default ``numpy.random.default_rng(0)``.
+    """
+
+    def __init__(
+        self,
+        client: int,
+        workpiece_body: int,
+        z: float,
+        half_length: float = 0.15,
+        noise_std: float = 0.0,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        import pybullet as pb
+
+        self._pb = pb
+        self.client = client
+        self.body = workpiece_body
+        self.z = float(z)
+        self.half_length = float(half_length)
+        self.noise_std = float(noise_std)
+        self.rng = np.random.default_rng(0) if rng is None else rng
+        #: rays that hit a body other than the workpiece (always 0: the filter excludes them)
+        self.foreign_hits = 0
+
+    def measure(
+        self, position_xy, normal, tangent, spacing: float, n_points: int
+    ) -> PreviewReading:
+        """Measure the edge ahead.
+
+        Parameters
+        ----------
+        position_xy : sequence of float
+            Roller centre ``(x, y)``, m.
+        normal : sequence of float
+            Current outward unit normal (edge → tool), e.g. ``f/|f|`` from the measured force.
+        tangent : sequence of float
+            Current unit tangent in the travel direction (``rot90(normal)`` in the paper).
+        spacing : float
+            Distance between look-ahead points: the distance travelled in one sample,
+            ``v T`` (m).
+        n_points : int
+            Preview length ``Np`` (any number; tested up to 100).
+
+        Returns
+        -------
+        PreviewReading
+        """
+        _check(normal, tangent, spacing, n_points)
+        pb = self._pb
+        h = self.half_length
+        n = np.asarray(normal, dtype=float)[:2]
+        starts, q = preview_rays(position_xy, normal, tangent, spacing, n_points, h)
+        ends = starts - 2.0 * h * n[None]
+        z = np.full((starts.shape[0], 1), self.z)
+        res = pb.rayTestBatch(
+            np.hstack([starts, z]).tolist(),
+            np.hstack([ends, z]).tolist(),
+            numThreads=1,
+            collisionFilterMask=WORKPIECE_RAY_GROUP,
+            physicsClientId=self.client,
+        )
+        frac = np.full(len(res), np.nan)
+        for k, r in enumerate(res):
+            if r[0] == self.body:
+                frac[k] = r[2]
+            elif r[0] >= 0:
+                self.foreign_hits += 1
+        e = h - 2.0 * h * frac
+        hits = q + e[:, None] * n[None]
+        offsets = e[1:] - e[0]
+        if self.noise_std > 0 and n_points > 0:
+            offsets = offsets + self.rng.normal(0.0, self.noise_std, n_points)
+        return PreviewReading(offsets, float(e[0]), hits)
+
+
+class WristForceSensor:
+    """The 6-axis wrist sensor on a fixed joint, read as the force of the workpiece on the tool.
+
+    Parameters
+    ----------
+    client : int
+        pybullet physics client id.
+    body : int
+        Body id of the robot.
+    joint : int
+        Index of the fixed sensor joint (``ft_sensor``).
+    noise_std : float
+        Standard deviation of Gaussian noise added to each force component, N (default 0).
+    rng : numpy.random.Generator, optional
+        Noise source (seeded by the caller); default ``numpy.random.default_rng(0)``.
+
+    Notes
+    -----
+    The joint reaction is expressed in the sensor joint's frame, which is the child link's
+    frame; the rotation to the world is taken from the child's world orientation at every
+    :meth:`tare` (the tool orientation is fixed in the world, so it stays valid).
+    """
+
+    def __init__(
+        self,
+        client: int,
+        body: int,
+        joint: int,
+        noise_std: float = 0.0,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        import pybullet as pb
+
+        self._pb = pb
+        self.client = client
+        self.body = body
+        self.joint = joint
+        self.noise_std = float(noise_std)
+        self.rng = np.random.default_rng(0) if rng is None else rng
+        pb.enableJointForceTorqueSensor(body, joint, True, physicsClientId=client)
+        self._rot = self._child_rotation()
+        self._offset = np.zeros(3)
+
+    def _child_rotation(self) -> np.ndarray:
+        pb = self._pb
+        st = pb.getLinkState(self.body, self.joint, computeForwardKinematics=1,
+                             physicsClientId=self.client)
+        return np.asarray(pb.getMatrixFromQuaternion(st[5]), dtype=float).reshape(3, 3)
+
+    def reaction_world(self) -> np.ndarray:
+        """The raw reaction force (parent on child) in world axes, N (no tare, no noise)."""
+        fr = self._pb.getJointState(self.body, self.joint, physicsClientId=self.client)[2]
+        return self._rot @ np.asarray(fr[:3], dtype=float)
+
+    def tare(self) -> None:
+        """Take the current reading as zero (call at rest, in free space)."""
+        self._rot = self._child_rotation()
+        self._offset = self.reaction_world()
+
+    def force_world(self) -> np.ndarray:
+        """Tared force of the workpiece on the tool, world axes ``(x, y, z)``, N, no noise."""
+        return -(self.reaction_world() - self._offset)
+
+    def read(self) -> np.ndarray:
+        """Measured force in the tool frame's ``(x, y)`` (= world axes), N, with noise."""
+        f = self.force_world()[:2]
+        if self.noise_std > 0:
+            f = f + self.rng.normal(0.0, self.noise_std, 2)
+        return f
