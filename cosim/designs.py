@@ -49,7 +49,8 @@ def add_design_options(parser: argparse.ArgumentParser) -> None:
                    f"(default {PAPER_NOISE.measurement_var:g})")
     g.add_argument("--tail", choices=("zero", "hold"), default="zero",
                    help="preview model beyond the horizon (default zero)")
-    g.add_argument("--fd", type=float, default=DEFAULT_FD, help=f"desired force f_d, N (default {DEFAULT_FD})")
+    g.add_argument("--fd", type=float, default=DEFAULT_FD,
+                   help=f"desired force f_d, N (default {DEFAULT_FD})")
     g.add_argument("--kt", type=float, default=DEFAULT_KT,
                    help=f"contact stiffness Kt, N/m (default {DEFAULT_KT:g})")
 

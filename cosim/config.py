@@ -1,0 +1,109 @@
+"""Configuration of one co-simulation run, validated before anything is built or written."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from controllers.design import DEFAULT_FD, DEFAULT_KT
+from controllers.errors import CosimError
+from controllers.paper import PAPER_NP, PAPER_RHO, PAPER_T
+
+__all__ = ["BAND", "MAX_SPEED", "RunConfig"]
+
+#: the paper's force band, N (section 4)
+BAND = (9.5, 13.0)
+#: fastest tangential speed accepted, m/s (the paper's fastest run was 93 mm/s)
+MAX_SPEED = 1.0
+CONTROLLERS = ("preview", "linear")
+WORLDS = ("bullet", "model")
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything that defines one run; equal configs give byte-identical tables.
+
+    Units: speed in m/s, forces in N, times in s, Kt in N/m (the CLI takes mm/s).
+    """
+
+    contour: str = "straight"
+    controller: str = "preview"
+    speed: float = 0.020
+    Np: int = PAPER_NP
+    rho: float = PAPER_RHO
+    plant: str = "paper"
+    f_d: float = DEFAULT_FD
+    Kt: float = DEFAULT_KT
+    noise: float = 0.2
+    preview_noise: float = 0.0
+    friction: float = 0.0
+    seed: int = 0
+    duration: float | None = None
+    fmi_version: int = 2
+    fmu: str | None = None
+    world: str = "bullet"
+    approach_speed: float = 0.010
+    approach_gap: float = 0.003
+    settle_time: float = 1.0
+    start_s: float = 0.02
+    end_margin: float = 0.02
+    contact_threshold: float = 1.0
+    force_limit: float = 60.0
+    lost_contact_time: float = 0.1
+    T: float = PAPER_T
+    physics_dt: float = 0.001
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.controller not in CONTROLLERS and self.fmu is None:
+            raise CosimError(f"unknown controller {self.controller!r}: use one of {', '.join(CONTROLLERS)}")
+        if self.world not in WORLDS:
+            raise CosimError(f"unknown world {self.world!r}: use one of {', '.join(WORLDS)}")
+        _finite_positive("speed", self.speed, "m/s")
+        if self.speed > MAX_SPEED:
+            raise CosimError(f"speed {self.speed * 1e3:g} mm/s is absurd (at most {MAX_SPEED * 1e3:g} mm/s)")
+        for name, unit in (("rho", ""), ("f_d", "N"), ("Kt", "N/m"), ("approach_speed", "m/s"),
+                           ("T", "s"), ("physics_dt", "s"), ("force_limit", "N"),
+                           ("contact_threshold", "N"), ("lost_contact_time", "s")):
+            _finite_positive(name, getattr(self, name), unit)
+        for name in ("noise", "preview_noise", "friction", "settle_time", "start_s", "end_margin",
+                     "approach_gap"):
+            v = getattr(self, name)
+            if not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
+                raise CosimError(f"{name} must be finite and >= 0, got {v!r}")
+        if self.duration is not None:
+            _finite_positive("duration", self.duration, "s")
+        if isinstance(self.Np, bool) or not isinstance(self.Np, int) or self.Np < 0:
+            raise CosimError(f"Np must be an integer >= 0, got {self.Np!r}")
+        if self.fmi_version not in (2, 3):
+            raise CosimError(f"fmi_version must be 2 or 3, got {self.fmi_version!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise CosimError(f"seed must be an integer >= 0, got {self.seed!r}")
+        ratio = self.T / self.physics_dt
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise CosimError(f"T = {self.T} s must be an integer multiple of physics_dt = "
+                             f"{self.physics_dt} s")
+        if self.force_limit <= self.f_d:
+            raise CosimError("force_limit must exceed the desired force f_d")
+        if self.fmu is not None and not Path(self.fmu).is_file():
+            raise CosimError(f"FMU file {self.fmu} does not exist")
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per controller sample."""
+        return round(self.T / self.physics_dt)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict for the sidecar JSON."""
+        return asdict(self)
+
+    def with_(self, **changes: Any) -> RunConfig:
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+
+def _finite_positive(name: str, v: object, unit: str) -> None:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
+        raise CosimError(f"{name} must be finite and > 0 {unit}".rstrip() + f", got {v!r}")

@@ -1,0 +1,195 @@
+"""The co-simulation master: the controller FMU (through fmpy) and a world, one sample at a time.
+
+Per sample k (t_k = t0 + k T, from the integer counter k):
+
+1. read the wrist force f(k) and derive the contact normal n = f/|f| and tangent t ⊥ n (Fig. 2);
+2. set the FMU inputs: the normal force f_n = |f| and the previewed force errors
+   p(k+i), i = 1..Np (eq. 3), from the preview sensor's edge points and the roller's
+   envelope (:mod:`cosim.preview`);
+3. read the normal velocity command v_n (direct feedthrough);
+4. add the tangential velocity along t: v(k) = -v_n n + v_t t (v_n > 0 moves towards the workpiece);
+5. integrate v into the position set-point with the Tustin rule of eq. (1a):
+   x_sp(k) = x_sp(k-1) + T/2 (v(k) + v(k-1));
+6. hand x_sp(k) to the robot controller, commit the FMU sample (doStep(t_k, T)),
+   and advance the world to t_{k+1}.
+
+Phases: *approach* in free space at a fixed speed along the expected normal until the force
+exceeds the contact threshold (the FMU is initialised then), *settle* on the desired force
+with v_t = 0, then *follow* the edge at the set tangential speed until the end of the contour
+(or the duration). Loss of contact, a force beyond the safety limit, a diverging controller or
+a robot fault end the run with the reason recorded.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from controllers.errors import CosimError
+from controllers.presets import DesignPair
+from cosim.config import RunConfig
+from cosim.fmu_slave import ControllerSlave
+from cosim.metrics import FollowMetrics
+from cosim.preview import previewed_force_errors
+from cosim.table import columns_for
+from cosim.world import World
+
+__all__ = ["RunResult", "run_loop"]
+
+APPROACH, SETTLE, FOLLOW = 0, 1, 2
+PHASE_NAMES = ("approach", "settle", "follow")
+#: largest |v_n| before the controller counts as diverged, m/s
+V_DIVERGED = 1.0
+
+
+@dataclass
+class RunResult:
+    """What a run ended with."""
+
+    end_reason: str
+    completed: bool
+    samples: int
+    summary: dict[str, Any]
+
+
+def _fmt_row(values: list[float]) -> str:
+    return ",".join(repr(float(v)) if isinstance(v, float | np.floating) else str(v) for v in values)
+
+
+def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: ControllerSlave,
+             write: Callable[[str], None] | None = None) -> RunResult:
+    """Run the phases of one co-simulation; stream one table row per sample to ``write``."""
+    T = config.T
+    wp = world.workpiece
+    r = world.roller_radius
+    Kt, f_d = config.Kt, config.f_d
+    Np = config.Np
+    if slave.Np not in (0, Np):
+        raise CosimError(f"the FMU has {slave.Np} preview inputs but Np = {Np} was asked; "
+                         f"use --np {slave.Np} or export an FMU for Np = {Np}")
+    uses_preview = slave.Np > 0
+    s_stop = wp.landmarks.get("end", wp.length) - config.end_margin
+    s0 = config.start_s
+    p0 = wp.point_at(s0)
+    n0 = wp.normal_at(s0)
+    start = p0 + n0 * (r + config.approach_gap)
+    world.reset(start)
+    sp = start.copy()
+    v_prev = np.zeros(2)
+    n_hat = n0.copy()
+    track_ref = r - f_d / Kt
+    metrics = FollowMetrics(f_d=f_d, T=T)
+    phase = APPROACH
+    k = 0
+    k_phase = 0
+    t0 = 0.0
+    approach_limit = math.ceil((config.approach_gap + 0.01) / config.approach_speed / T) + 10
+    settle_samples = round(config.settle_time / T)
+    follow_limit = None if config.duration is None else round(config.duration / T)
+    lost_limit = max(1, round(config.lost_contact_time / T))
+    lost = 0
+    end_reason = ""
+    completed = False
+    zeros = [0.0] * Np
+    while True:
+        t = t0 + k * T
+        f = world.measured_force()
+        f_true = world.true_force()
+        tcp = world.tcp_xy()
+        fmag = math.hypot(f[0], f[1])
+        if fmag > 0.5 * config.contact_threshold:
+            n_hat = f / fmag
+        t_hat = np.array([-n_hat[1], n_hat[0]])
+        q = wp.query(tcp[None, :])
+        s_now, dist = float(q.arc_length[0]), float(q.distance[0])
+        n_true = q.normal[0]
+        ftrue_mag = math.hypot(f_true[0], f_true[1])
+
+        # ---- phase logic and the end of the run
+        if phase == APPROACH:
+            if fmag > config.contact_threshold:
+                phase, k_phase = SETTLE, 0
+                slave.start(t)
+            elif k > approach_limit:
+                end_reason = "no contact: the workpiece was not found during the approach"
+        elif phase == SETTLE and k_phase >= settle_samples:
+            phase, k_phase = FOLLOW, 0
+        if phase != APPROACH and not end_reason:
+            lost = lost + 1 if fmag < config.contact_threshold else 0
+            if lost >= lost_limit:
+                end_reason = f"lost contact for {lost * T:.3f} s"
+            elif fmag > config.force_limit:
+                end_reason = f"force limit exceeded ({fmag:.1f} N > {config.force_limit:g} N)"
+        if phase == FOLLOW and not end_reason:
+            if s_now >= s_stop:
+                end_reason, completed = "end of contour", True
+            elif follow_limit is not None and k_phase >= follow_limit:
+                end_reason, completed = "duration reached", True
+
+        # ---- controller
+        v_t = config.speed if phase == FOLLOW else 0.0
+        spacing = v_t * T
+        if Np:
+            contact = tcp - (r - min(fmag / Kt, r)) * n_hat
+            edge = world.preview(tcp, t_hat, n_hat, spacing, Np)
+            preview = previewed_force_errors(tcp, t_hat, n_hat, spacing, edge, contact, r, Kt).tolist()
+        else:
+            preview = zeros
+        if phase == APPROACH:
+            v_n, e, u = config.approach_speed, fmag - f_d, config.approach_speed * Kt
+            v = config.approach_speed * -n0
+        else:
+            slave.set_inputs(fmag, preview if uses_preview else None)
+            v_n, e, u = slave.outputs()
+            if not (math.isfinite(v_n) and abs(v_n) < V_DIVERGED) and not end_reason:
+                end_reason = f"controller diverged (v_n = {v_n:.3g} m/s)"
+            v = -v_n * n_hat + v_t * t_hat
+        if end_reason:
+            v = np.zeros(2)
+        sp = sp + 0.5 * T * (v + v_prev)
+        v_prev = v
+
+        # ---- record
+        err_n = math.atan2(n_true[0] * n_hat[1] - n_true[1] * n_hat[0], float(n_true @ n_hat))
+        if phase == FOLLOW and not end_reason:
+            metrics.add(ftrue_mag, e, dist - track_ref, s_now)
+        if write is not None:
+            write(_fmt_row([
+                t, PHASE_NAMES[phase] if not end_reason else "stopped", tcp[0], tcp[1], sp[0], sp[1],
+                f[0], f[1], fmag, e, ftrue_mag, f_true[0], f_true[1], n_hat[0], n_hat[1],
+                n_true[0], n_true[1], err_n, v_n, v_t, v[0], v[1], u, s_now, dist, dist - track_ref,
+                *preview,
+            ]))
+        if end_reason:
+            break
+
+        # ---- commit the sample and advance the world
+        world.set_setpoint(sp)
+        if phase != APPROACH:
+            slave.do_step(t, T)
+        try:
+            world.advance_sample()
+        except CosimError as exc:
+            end_reason = f"robot fault: {exc}"
+            break
+        k += 1
+        k_phase += 1
+    summary = metrics.summary()
+    summary.update({"end_reason": end_reason, "completed": completed,
+                    "ended_early": not completed, "samples": k + 1})
+    return RunResult(end_reason, completed, k + 1, summary)
+
+
+def table_header(Np: int) -> list[str]:
+    """Column names of the run table."""
+    return columns_for(Np)
+
+
+def default_out_dir() -> Path:
+    """Where ``cosim run`` writes when no ``--out`` is given."""
+    return Path("data") / "runs"

@@ -1,0 +1,146 @@
+"""What the master needs of a world, and the design-model world.
+
+A *world* is the robot, tool, workpiece and sensors the master steps one controller sample
+at a time. :class:`bullet_world.BulletWorld` is the pybullet PUMA 560; :class:`ModelWorld`
+here is the design model itself — each Cartesian axis of the arm is exactly A(z) of the
+design (eq. 17) and the contact is an ideal spring Kt — so that a run in it shows what the
+design predicts, free of any physics-engine effect. Both share one interface.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from bullet_scene.tool_geometry import ROLLER_RADIUS
+from bullet_scene.workpieces import Workpiece
+from controllers.plant import ArmModel, observer_canonical
+
+__all__ = ["ModelWorld", "World", "ray_edge_points"]
+
+
+class World(Protocol):
+    """Per-sample interface of a world (SI units, world x-y plane, forces on the tool)."""
+
+    T: float
+    workpiece: Workpiece
+    roller_radius: float
+
+    def reset(self, tcp_xy: np.ndarray) -> None:
+        """Put the tool at rest with its tcp at ``tcp_xy`` (m)."""
+
+    def set_setpoint(self, xy: np.ndarray) -> None:
+        """The Cartesian position set-point for the coming sample (m)."""
+
+    def advance_sample(self) -> None:
+        """Advance the world by one controller sample T."""
+
+    def measured_force(self) -> np.ndarray:
+        """Wrist-sensor force on the tool in the tool frame (x, y), N, with sensor noise."""
+
+    def true_force(self) -> np.ndarray:
+        """Exact contact force on the tool (x, y), N."""
+
+    def tcp_xy(self) -> np.ndarray:
+        """Actual tcp position (x, y), m."""
+
+    def preview(self, origin: np.ndarray, tangent: np.ndarray, normal: np.ndarray,
+                spacing: float, Np: int) -> np.ndarray:
+        """Edge points (Np, 2) seen by the preview sensor at ``i * spacing`` ahead along ``tangent``,
+        looking along ``-normal``, i = 1..Np, m; NaN rows where the sensor sees no edge."""
+
+    def close(self) -> None:
+        """Release the world's resources."""
+
+
+def ray_edge_points(wp: Workpiece, origin: np.ndarray, tangent: np.ndarray, normal: np.ndarray,
+                    spacing: float, Np: int, standoff: float = 0.05) -> np.ndarray:
+    """Exact preview measurement: the edge points seen by rays ahead of the tool.
+
+    Rays are cast along ``-normal`` (towards the workpiece) from
+    ``origin + i * spacing * tangent + standoff * normal``, i = 1..Np; the result holds the
+    points where they first cross the edge (m), NaN rows where a ray misses.
+    """
+    i = np.arange(1, Np + 1)[:, None]
+    origins = origin[None, :] + i * spacing * tangent[None, :] + standoff * normal[None, :]
+    lam = wp.ray_intersect(origins, np.broadcast_to(-normal, origins.shape), 4.0 * standoff)
+    return origins - lam[:, None] * normal[None, :]
+
+
+class ModelWorld:
+    """The design model as a world: A(z) per axis, an ideal spring contact, exact preview.
+
+    Parameters
+    ----------
+    workpiece : Workpiece
+        In world coordinates.
+    arm : ArmModel
+        The arm's A(z) (position set-point in, position out, per axis).
+    Kt : float
+        Contact stiffness, N/m.
+    noise : float
+        Standard deviation of the force-sensor noise per axis, N.
+    preview_noise : float
+        Standard deviation of the preview-sensor noise, m.
+    seed : int
+        Seed of the noise generator.
+    """
+
+    def __init__(self, workpiece: Workpiece, arm: ArmModel, Kt: float, noise: float = 0.0,
+                 preview_noise: float = 0.0, seed: int = 0, roller_radius: float = ROLLER_RADIUS) -> None:
+        self.workpiece = workpiece
+        self.T = arm.T
+        self.Kt = Kt
+        self.roller_radius = roller_radius
+        ss = observer_canonical(arm.num, arm.den, arm.T)
+        self._Phi, self._G, self._H, self._J = ss.Phi, ss.Gamma, ss.H, ss.J
+        self._dc = np.linalg.solve(np.eye(ss.n) - ss.Phi, ss.Gamma)
+        self._x = np.zeros((2, ss.n))
+        self._sp = np.zeros(2)
+        self._rng = np.random.default_rng(seed)
+        self._noise = noise
+        self._preview_noise = preview_noise
+        self._force = np.zeros(2)
+        self._meas = np.zeros(2)
+
+    def reset(self, tcp_xy: np.ndarray) -> None:
+        tcp_xy = np.asarray(tcp_xy, float)
+        self._x = np.outer(tcp_xy, self._dc)
+        self._sp = tcp_xy.copy()
+        self._update()
+
+    def set_setpoint(self, xy: np.ndarray) -> None:
+        self._sp = np.asarray(xy, float).copy()
+
+    def advance_sample(self) -> None:
+        self._x = self._x @ self._Phi.T + np.outer(self._sp, self._G)
+        self._update()
+
+    def _pos(self) -> np.ndarray:
+        return self._x @ self._H + self._J * self._sp
+
+    def _update(self) -> None:
+        q = self.workpiece.query(self._pos()[None, :])
+        pen = self.roller_radius - q.distance[0]
+        self._force = self.Kt * max(pen, 0.0) * q.normal[0]
+        self._meas = self._force + self._noise * self._rng.standard_normal(2)
+
+    def measured_force(self) -> np.ndarray:
+        return self._meas
+
+    def true_force(self) -> np.ndarray:
+        return self._force
+
+    def tcp_xy(self) -> np.ndarray:
+        return self._pos()
+
+    def preview(self, origin: np.ndarray, tangent: np.ndarray, normal: np.ndarray,
+                spacing: float, Np: int) -> np.ndarray:
+        pts = ray_edge_points(self.workpiece, origin, tangent, normal, spacing, Np)
+        if self._preview_noise:
+            pts = pts + self._preview_noise * np.outer(self._rng.standard_normal(Np), normal)
+        return pts
+
+    def close(self) -> None:
+        pass
