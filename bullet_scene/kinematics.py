@@ -35,6 +35,7 @@ import numpy as np
 
 from bullet_scene.puma560_data import DH, QLIM
 from bullet_scene.tool_geometry import TOOL_DOWN_R06, tcp_in_link6
+from controllers.errors import CosimError
 
 __all__ = [
     "Q_WORK",
@@ -66,8 +67,8 @@ _T6_TCP = tcp_in_link6()
 _T_TCP6 = np.linalg.inv(_T6_TCP)
 
 
-class IKError(ValueError):
-    """The pose is out of reach (or the requested branch does not exist)."""
+class IKError(CosimError):
+    """The pose is out of reach, or beyond the joint limits."""
 
 
 @dataclass(frozen=True)
@@ -300,7 +301,8 @@ def check_fk_ik(n: int = 200, seed: int = 0, physics_client_id: int | None = Non
     Draws ``n`` joint vectors uniformly within the joint limits (seeded), resets the pybullet
     robot there, and compares the world poses of ``link_6`` and ``tcp`` reported by pybullet
     with the standard-DH forward kinematics; then solves :func:`ik` for each DH pose (reference:
-    the drawn vector perturbed by 0.1 rad) and measures the tcp error of ``fk(ik(T))``.
+    the drawn vector perturbed by 0.1 rad) and measures the tcp error of ``fk(ik(T))``, also as
+    read back from pybullet.
 
     Parameters
     ----------
@@ -316,9 +318,12 @@ def check_fk_ik(n: int = 200, seed: int = 0, physics_client_id: int | None = Non
     -------
     dict
         ``{"n", "seed", "fk_pos_err_max_m", "fk_rot_err_max_rad", "ik_tcp_err_max_m",
-        "ik_rot_err_max_rad", "ik_failures"}``: the largest position error (m) and rotation
-        error (rad, angle of the relative rotation) over all samples and both frames, and for
-        IK the largest tcp error and how many targets had no solution within the limits.
+        "ik_rot_err_max_rad", "ik_tcp_err_pybullet_max_m", "ik_failures"}``: the largest
+        position error (m) and rotation error (rad, angle of the relative rotation) over all
+        samples and both frames (``link_6``, ``tcp``); for IK the largest tcp error of
+        ``fk(ik(T))``, the same with the tcp read back from pybullet after resetting the joints
+        to ``ik(T)`` (limited by pybullet's ~1e-7 m readout precision), and how many targets
+        had no solution.
     """
     import pybullet as pb
 
@@ -330,7 +335,7 @@ def check_fk_ik(n: int = 200, seed: int = 0, physics_client_id: int | None = Non
         robot = Robot(cid)
         rng = np.random.default_rng(seed)
         qs = rng.uniform(QLIM[:, 0], QLIM[:, 1], size=(n, 6))
-        pos_err = rot_err = ik_pos = ik_rot = 0.0
+        pos_err = rot_err = ik_pos = ik_rot = ik_pb = 0.0
         failures = 0
         for q in qs:
             robot.reset_joints(q)
@@ -349,6 +354,9 @@ def check_fk_ik(n: int = 200, seed: int = 0, physics_client_id: int | None = Non
             t_want = tcp_from_wrist(t06)
             ik_pos = max(ik_pos, float(np.linalg.norm(t_ik[:3, 3] - t_want[:3, 3])))
             ik_rot = max(ik_rot, _rot_angle(t_want[:3, :3].T @ t_ik[:3, :3]))
+            robot.reset_joints(q_ik)  # the same round trip, the tcp read back from pybullet
+            t_pb = robot.tcp_pose()
+            ik_pb = max(ik_pb, float(np.linalg.norm(t_pb[:3, 3] - t_want[:3, 3])))
     finally:
         if own:
             pb.disconnect(physicsClientId=cid)
@@ -359,6 +367,7 @@ def check_fk_ik(n: int = 200, seed: int = 0, physics_client_id: int | None = Non
         "fk_rot_err_max_rad": rot_err,
         "ik_tcp_err_max_m": ik_pos,
         "ik_rot_err_max_rad": ik_rot,
+        "ik_tcp_err_pybullet_max_m": ik_pb,
         "ik_failures": failures,
     }
 

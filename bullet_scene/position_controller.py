@@ -67,7 +67,8 @@ import numpy as np
 import pybullet as pb
 
 from bullet_scene.arm_model import EQ17, DiscreteTF
-from bullet_scene.kinematics import Q_WORK, IKConfig, ik, ik_config, wrist_from_tcp
+from bullet_scene.kinematics import Q_WORK, IKConfig, IKError, ik, ik_config, wrist_from_tcp
+from bullet_scene.puma560_data import QLIM
 from bullet_scene.robot import Robot
 from controllers.errors import CosimError
 
@@ -164,16 +165,28 @@ class CartesianPositionController:
 
     def _pose(self, xyz: np.ndarray) -> np.ndarray:
         t = self._t_tcp.copy()
-        t[:3, 3] = xyz
+        t[:3, 3] = xyz - self.robot.base_position  # world -> DH frame 0
         return wrist_from_tcp(t)
 
     def ik(self, xyz: Any) -> np.ndarray:
-        """Joint vector putting the tcp at ``xyz`` (m) with the held orientation."""
+        """Joint vector putting the tcp at ``xyz`` (m, world) with the held orientation.
+
+        Raises
+        ------
+        bullet_scene.kinematics.IKError
+            (a :class:`~controllers.errors.CosimError`) if ``xyz`` is out of reach or needs a
+            joint beyond the real arm's limits.
+        """
         t06 = self._pose(np.asarray(xyz, dtype=float))
         if self._config is None:
             q, self._config = ik(t06, self._q_reference)
             return q
-        return ik_config(t06, self._config, self._q_next)
+        q = ik_config(t06, self._config, self._q_next)
+        if np.any(q < QLIM[:, 0]) or np.any(q > QLIM[:, 1]):
+            k = int(np.argmax((q < QLIM[:, 0]) | (q > QLIM[:, 1])))
+            raise IKError(f"tcp position {np.round(xyz, 4).tolist()} m needs joint_{k + 1} = "
+                          f"{np.degrees(q[k]):.1f} deg, beyond its limits")
+        return q
 
     def reset(self, tcp_xyz: Any) -> np.ndarray:
         """Put the arm at ``tcp_xyz`` (m, world), at rest, with the filter at rest there.
@@ -196,16 +209,26 @@ class CartesianPositionController:
 
     # run ------------------------------------------------------------------------------------
     def set_setpoint(self, xyz: Any) -> None:
-        """Cartesian tcp set-point ``u(k)`` (m, world) for the coming sample period."""
+        """Cartesian tcp set-point ``u(k)`` (m, world) for the coming sample period.
+
+        Raises
+        ------
+        RuntimeError
+            If called before :meth:`reset` or before the previous sample's sub-steps are done.
+        bullet_scene.kinematics.IKError
+            (a ``CosimError``) if the set-point is out of reach or beyond the joint limits.
+        """
         if self._config is None:
             raise RuntimeError("call reset() before set_setpoint()")
         if self._i < self.substeps_per_sample:
             raise RuntimeError(
                 f"set_setpoint() after {self._i} of {self.substeps_per_sample} sub-steps"
             )
-        u = np.asarray(xyz, dtype=float).reshape(3) - self._origin
-        if not np.all(np.isfinite(u)):
+        sp = np.asarray(xyz, dtype=float).reshape(3)
+        if not np.all(np.isfinite(sp)):
             raise CosimError(f"set-point must be finite, got {xyz!r}")
+        self.ik(sp)  # refuse unreachable set-points (IKError) before they enter the filter
+        u = sp - self._origin
         self._r0 = self._r1
         self._x = self._A @ self._x + self._B @ u[None, :]
         self._r1 = self._origin + (self._C @ self._x)[0]

@@ -82,4 +82,5 @@ def test_check_fk_ik_urdf_matches_dh():
     assert res["fk_pos_err_max_m"] < 1e-5
     assert res["fk_rot_err_max_rad"] < 1e-5
     assert res["ik_tcp_err_max_m"] < 1e-6
+    assert res["ik_tcp_err_pybullet_max_m"] < 1e-6
     assert res["ik_failures"] == 0

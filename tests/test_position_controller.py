@@ -128,3 +128,26 @@ def test_bad_use_is_refused(robot):
         for _ in range(ctrl.substeps_per_sample):
             ctrl.substep()
         ctrl.set_setpoint([np.nan, 0.0, 0.0])
+
+
+def test_unreachable_setpoint_raises_cosim_error(robot):
+    ctrl = CartesianPositionController(robot)
+    ctrl.configure_physics()
+    ctrl.reset(WORK_TCP)
+    with pytest.raises(CosimError, match="reach"):
+        ctrl.set_setpoint(np.add(WORK_TCP, (2.0, 0.0, 0.0)))
+    with pytest.raises(CosimError, match="joint_"):  # reachable, but beyond a joint limit
+        ctrl.set_setpoint((-0.6, 0.0, 0.3))
+
+
+def test_robot_base_offset_is_respected():
+    with pybullet_client() as cid:
+        base = np.array([0.3, -0.2, 0.1])
+        robot = Robot(cid, base_position=base)
+        ctrl = CartesianPositionController(robot)
+        ctrl.configure_physics()
+        target = base + np.array(WORK_TCP)
+        ctrl.reset(target)
+        assert_allclose(robot.tcp_position(), target, atol=1e-6)
+        ys, _, _ = _run(robot, ctrl, [target + STEP] * 25)
+        assert_allclose(ys[-1], target + STEP, atol=2e-5)
