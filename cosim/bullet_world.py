@@ -1,0 +1,56 @@
+"""The pybullet PUMA 560 scene as a co-simulation world (adapter to :class:`cosim.world.World`)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bullet_scene.scene import Scene
+from controllers.plant import ArmModel
+from cosim.config import RunConfig
+
+__all__ = ["BulletWorld"]
+
+
+class BulletWorld:
+    """:class:`bullet_scene.scene.Scene` seen through the master's per-sample interface."""
+
+    def __init__(self, config: RunConfig, arm: ArmModel) -> None:
+        self.scene = Scene(
+            config.contour,
+            physics_dt=config.physics_dt,
+            sample_time=config.T,
+            stiffness=config.Kt,
+            friction=config.friction,
+            force_noise_std=config.noise,
+            preview_noise_std=config.preview_noise,
+            seed=config.seed,
+            arm_model={"T": arm.T, "num": list(arm.num), "den": list(arm.den)},
+        )
+        self.T = config.T
+        self.workpiece = self.scene.workpiece
+        self.roller_radius = self.scene.roller_radius
+
+    def reset(self, tcp_xy: np.ndarray) -> None:
+        self.scene.reset(tcp_xy)
+
+    def set_setpoint(self, xy: np.ndarray) -> None:
+        self.scene.set_setpoint(xy)
+
+    def advance_sample(self) -> None:
+        self.scene.advance_sample()
+
+    def measured_force(self) -> np.ndarray:
+        return self.scene.measured_force()
+
+    def true_force(self) -> np.ndarray:
+        return self.scene.true_force()
+
+    def tcp_xy(self) -> np.ndarray:
+        return self.scene.tcp_position()[:2]
+
+    def preview(self, origin: np.ndarray, tangent: np.ndarray, normal: np.ndarray,
+                spacing: float, Np: int) -> np.ndarray:
+        return self.scene.preview_reading(normal, tangent, spacing, Np).hits[1:]
+
+    def close(self) -> None:
+        self.scene.close()

@@ -1,0 +1,76 @@
+"""``cosim run``: one co-simulation run to a CSV table (and a sidecar JSON)."""
+
+from __future__ import annotations
+
+import argparse
+
+from controllers.paper import PAPER_NP, PAPER_RHO
+from cosim.config import RunConfig
+
+
+def add_run_options(p: argparse.ArgumentParser) -> None:
+    """Options that define a run (shared with ``cosim sweep``)."""
+    p.add_argument("--contour", default="straight",
+                   help="straight, step, step-concave, curved, curved-concave, or a CSV file (mm)")
+    p.add_argument("--controller", choices=("preview", "linear"), default="preview")
+    p.add_argument("--np", dest="Np", type=int, default=PAPER_NP, help=f"preview length (default {PAPER_NP})")
+    p.add_argument("--rho", type=float, default=PAPER_RHO, help=f"rho = Q/R (default {PAPER_RHO:g})")
+    p.add_argument("--noise", type=float, default=RunConfig.noise,
+                   help=f"force-sensor noise std per axis, N (default {RunConfig.noise})")
+    p.add_argument("--preview-noise", type=float, default=0.0, help="preview-sensor noise std, mm")
+    p.add_argument("--friction", type=float, default=0.0, help="roller-edge friction coefficient")
+    p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    p.add_argument("--fd", type=float, default=RunConfig.f_d,
+                   help=f"desired force, N (default {RunConfig.f_d})")
+    p.add_argument("--plant", default="paper", help="'paper' or a plant JSON file (the design's arm)")
+    p.add_argument("--fmi", dest="fmi_version", type=int, choices=(2, 3), default=2,
+                   help="FMI version of the exported FMU (default 2)")
+    p.add_argument("--fmu", default=None, help="run this controller FMU instead of exporting ours")
+    p.add_argument("--world", choices=("bullet", "model"), default="bullet",
+                   help="bullet: the pybullet PUMA 560 (default); model: the design model A(z)")
+
+
+def config_from_args(args: argparse.Namespace, **override: object) -> RunConfig:
+    """A :class:`RunConfig` from parsed options (speeds in mm/s on the command line)."""
+    kw = dict(
+        contour=args.contour, controller=args.controller, Np=args.Np, rho=args.rho,
+        noise=args.noise, preview_noise=args.preview_noise * 1e-3, friction=args.friction,
+        seed=args.seed, f_d=args.fd, plant=args.plant, fmi_version=args.fmi_version, fmu=args.fmu,
+        world=args.world,
+    )
+    if getattr(args, "speed", None) is not None:
+        kw["speed"] = args.speed * 1e-3
+    if getattr(args, "duration", None) is not None:
+        kw["duration"] = args.duration
+    kw.update(override)
+    return RunConfig(**kw)  # type: ignore[arg-type]
+
+
+def add_parser(sub: argparse._SubParsersAction, name: str) -> None:
+    """Register ``cosim run``."""
+    p = sub.add_parser(name, help="one co-simulation run to a CSV table",
+                       description="Co-simulate the controller FMU with the PUMA 560 scene: approach, "
+                       "settle on f_d, follow the edge at the tangential speed. Writes RUN.csv (one row "
+                       "per sample) and RUN.json (configuration, versions, summary).")
+    add_run_options(p)
+    p.add_argument("--speed", type=float, default=20.0, help="tangential speed, mm/s (default 20)")
+    p.add_argument("--duration", type=float, default=None,
+                   help="longest following time, s (default: to the end of the contour)")
+    p.add_argument("--out", required=True, help="output CSV table")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute the run and print its summary."""
+    from cosim.runner import execute
+
+    config = config_from_args(args)
+    result = execute(config, args.out)
+    s = result.summary
+    line = (f"{args.out}: {config.controller} on {config.contour} at {config.speed * 1e3:g} mm/s: "
+            f"{result.end_reason}")
+    if s.get("follow_samples"):
+        line += (f"; rms force error {s['rms_force_error_N']:.3f} N, peak {s['peak_force_error_N']:.3f} N, "
+                 f"{100 * s['fraction_outside_band']:.1f} % outside [9.5, 13] N")
+    print(line)
+    return 0  # a run that stopped early is a result (its reason is in the table), not an error

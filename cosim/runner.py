@@ -1,0 +1,125 @@
+"""One run end to end: design → FMU → world → master → CSV table and sidecar JSON."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import platform
+import tempfile
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from bullet_scene.workpieces import make_workpiece
+from controllers.errors import CosimError
+from controllers.plant import ArmModel
+from controllers.presets import DesignPair, design_pair
+from cosim.config import RunConfig
+from cosim.designs import load_plant_file
+from cosim.fmu_slave import ControllerSlave
+from cosim.master import RunResult, run_loop
+from cosim.table import AtomicCsvWriter, columns_for
+from cosim.world import ModelWorld, World
+
+__all__ = ["design_for", "execute", "fmu_for", "make_world", "sidecar_path", "write_json_atomic"]
+
+
+def design_for(config: RunConfig) -> DesignPair:
+    """The design pair a run uses (the paper preset unless ``plant`` names a file)."""
+    arm = None if config.plant == "paper" else load_plant_file(config.plant)
+    return design_pair(arm, rho=config.rho, Np=config.Np, f_d=config.f_d, Kt=config.Kt)
+
+
+def fmu_for(config: RunConfig, pair: DesignPair) -> Path:
+    """The FMU to run: the user's ``--fmu`` or our exported one (cached by design digest)."""
+    if config.fmu is not None:
+        return Path(config.fmu)
+    from fmus.export import cached_fmu
+
+    design = pair.preview if config.controller == "preview" else pair.linear
+    return Path(cached_fmu(design, config.fmi_version))
+
+
+def make_world(config: RunConfig, arm: ArmModel) -> World:
+    """The pybullet scene (``world="bullet"``) or the design-model world (``"model"``)."""
+    if config.world == "model":
+        from bullet_scene.scene import DEFAULT_EDGE_ORIGIN, DEFAULT_EDGE_YAW
+
+        wp = make_workpiece(config.contour).transformed(DEFAULT_EDGE_ORIGIN, DEFAULT_EDGE_YAW)
+        return ModelWorld(wp, arm, config.Kt, noise=config.noise, preview_noise=config.preview_noise,
+                          seed=config.seed)
+    from cosim.bullet_world import BulletWorld
+
+    return BulletWorld(config, arm)
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for pkg in ("contour-cosim", "numpy", "scipy", "pybullet", "fmpy", "pandas"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "unknown"
+    return out
+
+
+def sidecar_path(table: Path) -> Path:
+    """The JSON beside a run table."""
+    return table.with_suffix(".json")
+
+
+def write_json_atomic(path: Path, data: Any) -> None:
+    """Write JSON through a temporary file and ``os.replace``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(data, f, indent=2, sort_keys=True, default=str)
+            f.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def execute(config: RunConfig, out: str | Path | None = None) -> RunResult:
+    """Run one co-simulation; write the table ``out`` (CSV) and its sidecar JSON if given.
+
+    Everything is validated and built before the first line is written; the table and the
+    sidecar appear only when the run has finished (atomically), so a failed or interrupted
+    run leaves no partial file.
+    """
+    make_workpiece(config.contour)  # unknown contour or bad contour file: fail before any work
+    pair = design_for(config)
+    fmu = fmu_for(config, pair)
+    fmu_hash = hashlib.sha256(fmu.read_bytes()).hexdigest()
+    slave = ControllerSlave(fmu)
+    if slave.Np not in (0, config.Np):
+        slave.terminate()
+        raise CosimError(f"the FMU {fmu.name} has {slave.Np} preview inputs but Np = {config.Np}: "
+                         f"use --np {slave.Np}")
+    world = make_world(config, pair.arm)
+    writer = None
+    try:
+        if out is not None:
+            writer = AtomicCsvWriter(out, columns_for(config.Np))
+        result = run_loop(config, pair, world, slave, writer.write if writer else None)
+        if writer is not None:
+            path = writer.commit()
+            design = pair.preview if slave.Np else pair.linear
+            write_json_atomic(sidecar_path(path), {
+                "config": config.to_dict(),
+                "design": json.loads(design.to_json()),
+                "fmu": {"path": str(fmu), "sha256": fmu_hash, "model": slave.model_name,
+                        "fmi_version": slave.fmi_version, "preview_inputs": slave.Np},
+                "versions": _versions(),
+                "summary": result.summary,
+                "columns": columns_for(config.Np),
+            })
+        return result
+    finally:
+        if writer is not None and not writer._committed:
+            writer.abort()
+        world.close()
+        slave.terminate()
