@@ -1,0 +1,235 @@
+"""Speed sweeps: the largest tangential speed at which the force stays inside the band.
+
+The paper's robustness measure (section 4): the tangential speed "that may be tolerated while
+maintaining force within a certain range" ([9.5, 13.0] N). For each case (contour ×
+controller × any Np, rho or noise asked for) the search
+
+1. runs a coarse grid of speeds ``lo, lo + step, …, hi`` (mm/s), all cases at once;
+2. takes the last passing speed below the first failing one as the bracket, and bisects it
+   until it is narrower than ``resolution`` (every round runs one midpoint per open case, all
+   cases in parallel).
+
+A run *passes* when it follows the whole contour and the true contact force never leaves the
+band. The result per case is the highest passing speed found, with the resolution stated (the
+true limit lies in ``[max_speed, max_speed + resolution)``). Runs execute on a local process
+pool by default or on a Dask cluster (``scheduler`` address). Every finished run's summary is
+kept in ``cache_dir`` under a hash of its configuration, so an interrupted sweep resumes
+without redoing them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from controllers.errors import CosimError
+from cosim.config import RunConfig
+
+__all__ = ["SweepCase", "SweepResult", "passes", "run_summary", "sweep"]
+
+
+@dataclass(frozen=True)
+class SweepCase:
+    """One line of a sweep: a base configuration whose speed is searched."""
+
+    base: RunConfig
+
+    @property
+    def label(self) -> dict[str, Any]:
+        """The fields that tell cases apart."""
+        b = self.base
+        return {"contour": b.contour, "controller": b.controller, "Np": b.Np, "rho": b.rho,
+                "noise_N": b.noise, "seed": b.seed}
+
+
+@dataclass
+class SweepResult:
+    """Outcome of one case."""
+
+    case: SweepCase
+    max_speed_mm_s: float | None
+    first_fail_mm_s: float | None
+    resolution_mm_s: float
+    runs: dict[float, dict] = field(default_factory=dict)
+
+    def row(self) -> dict[str, Any]:
+        """The case as a table row (units in the column names)."""
+        fail = self.runs.get(self.first_fail_mm_s, {}) if self.first_fail_mm_s is not None else {}
+        return {**self.case.label, "max_speed_mm_s": self.max_speed_mm_s,
+                "first_fail_mm_s": self.first_fail_mm_s, "resolution_mm_s": self.resolution_mm_s,
+                "runs": len(self.runs),
+                "fail_reason": _fail_reason(fail) if fail else ""}
+
+
+def _fail_reason(summary: dict) -> str:
+    if not summary.get("completed"):
+        return summary.get("end_reason", "")
+    return f"{100 * summary.get('fraction_outside_band', 0.0):.1f} % of samples outside the band"
+
+
+def passes(summary: dict) -> bool:
+    """The sweep criterion: the whole contour followed and the force always inside the band."""
+    return bool(summary.get("completed")) and summary.get("fraction_outside_band", 1.0) == 0.0
+
+
+def config_key(config: RunConfig) -> str:
+    """Cache key of a run configuration."""
+    text = json.dumps(config.to_dict(), sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def run_summary(config_dict: dict[str, Any]) -> dict[str, Any]:
+    """Run one configuration (no table) and return its summary; a worker's task."""
+    from cosim.runner import execute
+
+    return execute(RunConfig(**config_dict)).summary
+
+
+class _Pool:
+    """Local processes or a Dask cluster behind one ``submit`` / ``close`` interface."""
+
+    def __init__(self, workers: int, scheduler: str | None) -> None:
+        self._client = None
+        self._pool = None
+        if scheduler:
+            try:
+                from distributed import Client
+            except ImportError as exc:
+                raise CosimError("--scheduler needs the 'dist' extra: pip install 'contour-cosim[dist]'") \
+                    from exc
+            try:
+                self._client = Client(scheduler, timeout="10s")
+            except OSError as exc:
+                raise CosimError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from exc
+        elif workers > 1:
+            import multiprocessing
+
+            self._pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+
+    def submit(self, fn: Callable[[dict], dict], arg: dict) -> Future | Any:
+        if self._client is not None:
+            return self._client.submit(fn, arg, pure=False)
+        if self._pool is not None:
+            return self._pool.submit(fn, arg)
+        f: Future = Future()
+        try:
+            f.set_result(fn(arg))
+        except Exception as exc:  # a failed run is reported, not swallowed
+            f.set_exception(exc)
+        return f
+
+    def close(self) -> None:
+        if self._client is not None:
+            self._client.close()
+        if self._pool is not None:
+            self._pool.shutdown(cancel_futures=True)
+
+
+def _grid(lo: float, hi: float, step: float) -> list[float]:
+    n = math.floor((hi - lo) / step + 1e-9)
+    return [round(lo + i * step, 6) for i in range(n + 1)]
+
+
+def sweep(cases: Sequence[SweepCase], *, lo: float = 5.0, hi: float = 150.0, step: float = 10.0,
+          resolution: float = 1.0, workers: int = 2, scheduler: str | None = None,
+          cache_dir: str | Path | None = None, progress: bool = True,
+          task: Callable[[dict], dict] = run_summary) -> list[SweepResult]:
+    """Search each case's largest tolerable speed (mm/s); see the module docstring."""
+    if not (0 < lo < hi) or step <= 0 or resolution <= 0:
+        raise CosimError("sweep speeds need 0 < lo < hi, step > 0 and resolution > 0 (mm/s)")
+    if hi > 1000:
+        raise CosimError(f"sweep upper speed {hi} mm/s is absurd (at most 1000 mm/s)")
+    cache = Path(cache_dir) if cache_dir is not None else None
+    if cache is not None:
+        cache.mkdir(parents=True, exist_ok=True)
+    _prebuild_fmus(cases)
+    results = [SweepResult(c, None, None, resolution) for c in cases]
+    pool = _Pool(workers, scheduler)
+    bar = tqdm(total=0, unit="run", desc="sweep", disable=not progress)
+    try:
+        grid = _grid(lo, hi, step)
+        _run_round(pool, [(r, v) for r in results for v in grid], cache, bar, task)
+        brackets: dict[int, tuple[float, float]] = {}
+        for i, r in enumerate(results):
+            lo_pass, first_fail = _bracket(r, grid)
+            r.max_speed_mm_s, r.first_fail_mm_s = lo_pass, first_fail
+            if lo_pass is not None and first_fail is not None:
+                brackets[i] = (lo_pass, first_fail)
+        while brackets:
+            jobs = []
+            for i, (a, b) in list(brackets.items()):
+                if b - a <= resolution + 1e-9:
+                    del brackets[i]
+                    continue
+                jobs.append((results[i], round(0.5 * (a + b), 6)))
+            if not jobs:
+                break
+            _run_round(pool, jobs, cache, bar, task)
+            for r, v in jobs:
+                i = results.index(r)
+                a, b = brackets[i]
+                if passes(r.runs[v]):
+                    brackets[i] = (v, b)
+                    r.max_speed_mm_s = v
+                else:
+                    brackets[i] = (a, v)
+                    r.first_fail_mm_s = v
+    finally:
+        bar.close()
+        pool.close()
+    return results
+
+
+def _bracket(r: SweepResult, grid: list[float]) -> tuple[float | None, float | None]:
+    last_pass = None
+    for v in grid:
+        if passes(r.runs[v]):
+            last_pass = v
+        else:
+            return last_pass, v
+    return last_pass, None
+
+
+def _prebuild_fmus(cases: Iterable[SweepCase]) -> None:
+    """Export each distinct FMU once in this process, so workers only read the cache."""
+    from cosim.runner import design_for, fmu_for
+
+    seen = set()
+    for c in cases:
+        b = c.base
+        key = (b.controller, b.Np, b.rho, b.plant, b.f_d, b.Kt, b.fmi_version, b.fmu)
+        if key not in seen:
+            seen.add(key)
+            fmu_for(b, design_for(b))
+
+
+def _run_round(pool: _Pool, jobs: list[tuple[SweepResult, float]], cache: Path | None,
+               bar: tqdm, task: Callable[[dict], dict]) -> None:
+    pending = []
+    bar.total += len(jobs)
+    bar.refresh()
+    for r, v in jobs:
+        cfg = r.case.base.with_(speed=v * 1e-3)
+        key = config_key(cfg)
+        path = cache / f"{key}.json" if cache is not None else None
+        if path is not None and path.is_file():
+            r.runs[v] = json.loads(path.read_text())["summary"]
+            bar.update(1)
+            continue
+        pending.append((r, v, cfg, path, pool.submit(task, cfg.to_dict())))
+    for r, v, cfg, path, fut in pending:
+        summary = fut.result()
+        r.runs[v] = summary
+        if path is not None:
+            from cosim.runner import write_json_atomic
+
+            write_json_atomic(path, {"config": cfg.to_dict(), "summary": summary})
+        bar.update(1)
