@@ -1,0 +1,101 @@
+"""Parts of the co-simulation that need no FMU: preview errors, tables, configuration."""
+
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from bullet_scene.workpieces import make_workpiece
+from controllers.errors import CosimError
+from cosim.config import RunConfig
+from cosim.preview import distance_to_polyline, previewed_force_errors
+from cosim.table import AtomicCsvWriter, columns_for, unit_of
+from cosim.world import ray_edge_points
+
+R = 0.010
+KT = 13850.0
+
+
+def _preview_on(contour: str, s_tool: float, spacing: float, Np: int, pen: float = 0.0008):
+    wp = make_workpiece(contour)
+    c = wp.point_at(s_tool) + wp.normal_at(s_tool) * (R - pen)
+    q = wp.query(c[None])
+    n, t = q.normal[0], q.tangent[0]
+    pts = ray_edge_points(wp, c, t, n, spacing, Np)
+    contact = c - (R - pen) * n
+    return wp, c, t, previewed_force_errors(c, t, n, spacing, pts, contact, R, KT)
+
+
+def test_straight_edge_previews_zero():
+    _, _, _, p = _preview_on("straight", 0.1, 0.0006, 20)
+    assert_allclose(p, 0.0, atol=1e-9)
+
+
+def test_preview_matches_exact_roller_envelope_before_a_convex_step():
+    wp, c, t, p = _preview_on("step", 0.15 - 0.004, 0.0006, 30)
+    centres = c[None] + np.arange(31)[:, None] * 0.0006 * t[None]
+    gap = wp.query(centres).distance - R
+    exact = KT * (gap[0] - gap[1:])
+    # the polyline through rays 0.6 mm apart cuts the corner (by < 0.1 mm), nowhere else
+    err = np.abs(p - exact)
+    assert np.max(err) < KT * 1e-4
+    assert np.median(err) < 1e-6
+    assert p[-1] < -20.0  # the edge turns away: the force would drop, p < 0
+    assert np.all(np.diff(p) <= 1e-9)
+
+
+def test_concave_step_previews_positive():
+    _, _, _, p = _preview_on("step-concave", 0.15 - 0.02, 0.001, 30)
+    assert p[-1] > 10.0
+
+
+def test_zero_spacing_previews_zero():
+    _, _, _, p = _preview_on("curved", 0.13, 0.0, 5)
+    assert_allclose(p, 0.0, atol=1e-9)
+
+
+def test_distance_to_polyline():
+    poly = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    d = distance_to_polyline(np.array([[0.5, 0.2], [2.0, 0.5], [-1.0, 0.0]]), poly)
+    assert_allclose(d, [0.2, 1.0, 1.0])
+
+
+def test_table_columns_have_units():
+    cols = columns_for(3)
+    assert cols[-1] == "preview_3_N" and "time_s" in cols
+    assert unit_of("force_error_N") == "N" and unit_of("preview_2_N") == "N"
+    with pytest.raises(KeyError):
+        unit_of("nonsense")
+
+
+def test_atomic_writer_leaves_nothing_on_failure(tmp_path):
+    out = tmp_path / "run.csv"
+    with pytest.raises(RuntimeError), AtomicCsvWriter(out, ["a", "b"]) as w:
+        w.write("1,2")
+        raise RuntimeError("interrupted")
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+    with AtomicCsvWriter(out, ["a", "b"]) as w:
+        w.write("1,2")
+        w.commit()
+    assert out.read_text() == "a,b\n1,2\n"
+
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"speed": 0.0}, "speed"),
+        ({"speed": -0.01}, "speed"),
+        ({"speed": math.nan}, "speed"),
+        ({"speed": 5.0}, "absurd"),
+        ({"controller": "pid"}, "unknown controller"),
+        ({"Np": -1}, "Np"),
+        ({"noise": -0.1}, "noise"),
+        ({"fmu": "/nonexistent.fmu"}, "does not exist"),
+        ({"physics_dt": 0.0011}, "multiple"),
+        ({"seed": -1}, "seed"),
+    ],
+)
+def test_run_config_rejects_bad_input(kw, match):
+    with pytest.raises(CosimError, match=match):
+        RunConfig(**kw)
