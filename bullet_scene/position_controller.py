@@ -15,8 +15,17 @@ arm, in three stages:
    known as soon as ``u(k)`` arrives. This filter is where all of eq. (17)'s dynamics, the
    real controller's latency included, live.
 2. **Sub-sample interpolation at the physics rate**: between samples the Cartesian reference
-   moves linearly from ``r(k)`` to ``r(k+1)``; the tool orientation is held fixed in the
-   world (the paper's approach 2; default tool pointing down, tcp frame world-aligned).
+   follows a cubic Hermite segment from ``r(k)`` to ``r(k+1)`` whose end velocities are
+   central differences, ``v(k+1) = (r(k+2) - r(k)) / 2T``, with ``r(k+2)`` predicted by the
+   filter for the set-point held (exact up to the small ``b0 * du`` term of the next command);
+   each ``v`` is used by both segments it joins, so the path is C1. The sampled values are
+   untouched; the point is the physics: a straight-line interpolation makes the velocity jump
+   at every sample, i.e. an acceleration impulse of one physics step, which (measured on the
+   sysid excitation) drives the joint-1 servo to its 2000 N m limit at 0.5 ms and puts spikes
+   of 160-320 N into the wrist sensor (the tool's inertia), growing as the step shrinks; the
+   Hermite path needs < 160 N m and < 15 N, the same at 1 and 0.5 ms. (``"linear"`` remains
+   selectable.) The tool orientation is held fixed in the world (the paper's approach 2;
+   default tool pointing down, tcp frame world-aligned).
 3. **Closed-form IK + stiff joint servo**: every physics sub-step the reference pose goes
    through :func:`bullet_scene.kinematics.ik_config` (branch fixed at :meth:`reset`, accurate
    to round-off), and pybullet's ``POSITION_CONTROL`` motor gets the joint target of this
@@ -99,6 +108,10 @@ class CartesianPositionController:
     q_reference : sequence of float
         Joint vector whose IK branch and 2*pi multiples the controller uses (default
         :data:`bullet_scene.kinematics.Q_WORK`: right arm, elbow up).
+    interpolation : {"hermite", "linear"}
+        Sub-sample path between the shaped samples ``r(k)``, ``r(k+1)``: a cubic Hermite
+        segment (default; velocity continuous, see the module docstring) or a straight line
+        (velocity jumps at every sample instant).
 
     Attributes
     ----------
@@ -118,6 +131,7 @@ class CartesianPositionController:
         position_gain: float = 1.0,
         tcp_rotation: Any | None = None,
         q_reference: Sequence[float] = Q_WORK,
+        interpolation: str = "hermite",
     ):
         if not (T > 0 and physics_dt > 0):
             raise CosimError("T and physics_dt must be positive")
@@ -126,6 +140,8 @@ class CartesianPositionController:
             raise CosimError(
                 f"T = {T} s must be an integer multiple of physics_dt = {physics_dt} s"
             )
+        if interpolation not in ("hermite", "linear"):
+            raise CosimError(f"interpolation must be 'hermite' or 'linear', got {interpolation!r}")
         if not 0 < position_gain <= 1:
             raise CosimError(f"position_gain must be in (0, 1], got {position_gain}")
         if model is None:
@@ -144,6 +160,7 @@ class CartesianPositionController:
         self.substeps_per_sample = int(n)
         self.model = model
         self.position_gain = float(position_gain)
+        self.interpolation = interpolation
         self._A, self._B, self._C, _ = model.state_space()
         rot = np.eye(3) if tcp_rotation is None else np.asarray(tcp_rotation, dtype=float)
         self._t_tcp = np.eye(4)
@@ -154,6 +171,8 @@ class CartesianPositionController:
         self._origin = np.zeros(3)
         self._r0 = np.zeros(3)
         self._r1 = np.zeros(3)
+        self._v0 = np.zeros(3)
+        self._v1 = np.zeros(3)
         self._q_next = np.zeros(6)
         self._i = 0
 
@@ -202,6 +221,8 @@ class CartesianPositionController:
         self._x[:] = 0.0
         self._r0 = xyz.copy()
         self._r1 = xyz.copy()
+        self._v0[:] = 0.0
+        self._v1[:] = 0.0
         self._q_next = q
         self._i = self.substeps_per_sample
         self.robot.set_position_targets(q, np.zeros(6), position_gain=self.position_gain)
@@ -229,9 +250,13 @@ class CartesianPositionController:
             raise CosimError(f"set-point must be finite, got {xyz!r}")
         self.ik(sp)  # refuse unreachable set-points (IKError) before they enter the filter
         u = sp - self._origin
-        self._r0 = self._r1
+        self._r0, self._v0 = self._r1, self._v1
         self._x = self._A @ self._x + self._B @ u[None, :]
         self._r1 = self._origin + (self._C @ self._x)[0]
+        if self.interpolation == "hermite":
+            # r(k+2) predicted with the set-point held; central difference for v(k+1)
+            r2 = self._origin + (self._C @ (self._A @ self._x + self._B @ u[None, :]))[0]
+            self._v1 = (r2 - self._r0) / (2.0 * self.T)
         self._i = 0
 
     @property
@@ -239,12 +264,25 @@ class CartesianPositionController:
         """The shaped reference ``r(k+1)`` the tcp reaches at the end of this sample, m."""
         return self._r1.copy()
 
+    def _interpolate(self, s: float) -> np.ndarray:
+        """Reference at fraction ``s`` of the current sample period."""
+        r0, r1 = self._r0, self._r1
+        if self.interpolation == "linear":
+            return r0 + s * (r1 - r0)
+        s2, s3 = s * s, s * s * s
+        return ((2 * s3 - 3 * s2 + 1) * r0 + (s3 - 2 * s2 + s) * self.T * self._v0
+                + (3 * s2 - 2 * s3) * r1 + (s3 - s2) * self.T * self._v1)
+
+    def reference_at(self, s: float) -> np.ndarray:
+        """The Cartesian reference at fraction ``s`` in [0, 1] of the current sample, m."""
+        return self._interpolate(float(np.clip(s, 0.0, 1.0)))
+
     def substep(self) -> None:
         """Joint targets for the coming physics step (call before each ``stepSimulation``)."""
         n = self.substeps_per_sample
         q_now = self._q_next
         i = min(self._i + 1, n)
-        self._q_next = self.ik(self._r0 + (i / n) * (self._r1 - self._r0))
+        self._q_next = self.ik(self._interpolate(i / n))
         qd = (self._q_next - q_now) / self.physics_dt
         self.robot.set_position_targets(q_now, qd, position_gain=self.position_gain)
         self._i = i

@@ -57,25 +57,31 @@ def test_step_response_is_eq17_at_samples(robot, dt):
     assert np.max(np.abs(rot - np.eye(3))) < 1e-5
 
 
-def test_substeps_follow_linear_interpolation(robot):
-    ctrl = CartesianPositionController(robot)
+@pytest.mark.parametrize("interpolation", ["hermite", "linear"])
+def test_substeps_follow_the_reference(robot, interpolation):
+    ctrl = CartesianPositionController(robot, interpolation=interpolation)
     ctrl.configure_physics()
     p0 = np.array(WORK_TCP)
     ctrl.reset(p0)
-    refs = []
     cid = robot.cid
-    sub = []
-    for _ in range(6):
-        r0 = ctrl.reference
+    sub, refs = [], []
+    for _ in range(8):
         ctrl.set_setpoint(p0 + STEP)
-        r1 = ctrl.reference
         n = ctrl.substeps_per_sample
         for i in range(n):
             ctrl.substep()
             pb.stepSimulation(physicsClientId=cid)
             sub.append(robot.tcp_position())
-            refs.append(r0 + (i + 1) / n * (r1 - r0))
-    assert_allclose(np.array(sub), np.array(refs), atol=1e-6)
+            refs.append(ctrl.reference_at((i + 1) / n))
+        assert_allclose(refs[-1], ctrl.reference, atol=1e-12)  # segment ends on r(k+1)
+    sub = np.array(sub)
+    assert_allclose(sub, np.array(refs), atol=1e-6)
+    # the Hermite path has no velocity jumps at the sample instants (the linear one has)
+    acc = np.max(np.abs(np.diff(np.array(refs)[:, 0], 2))) / ctrl.physics_dt**2
+    if interpolation == "hermite":
+        assert acc < 30.0
+    else:
+        assert acc > 100.0
 
 
 def test_reset_puts_arm_at_rest(robot):
