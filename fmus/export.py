@@ -1,0 +1,183 @@
+"""Export a controller design as an FMI 2.0 or 3.0 co-simulation FMU, and a cache of exports.
+
+>>> from controllers.presets import design_pair
+>>> from fmus.export import cached_fmu
+>>> path = cached_fmu(design_pair().preview, 2)     # doctest: +SKIP
+
+The FMU holds ``modelDescription.xml``, ``sources/`` (the C code, the generated ``config.h``
+and, for FMI 3, ``buildDescription.xml``; enough for ``fmpy compile``), the binary for this
+platform and ``resources/design.json`` (the design the FMU was generated from).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path
+
+import fmpy
+
+from controllers.design import LinearDesign, PreviewDesign
+from controllers.errors import CosimError
+from fmus.build import c_source_dir, compile_shared_library, sources_hash
+from fmus.model_description import (
+    HEADER_FILES,
+    FmuSpec,
+    fmu_spec,
+    render_build_description,
+    render_config_h,
+    render_model_description,
+)
+
+__all__ = ["CACHE_ENV", "binary_dir", "cached_fmu", "default_cache_dir", "export_fmu", "stage_fmu"]
+
+#: environment variable overriding the default cache directory
+CACHE_ENV = "CONTOUR_COSIM_CACHE"
+_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+
+
+def binary_dir(fmi_version: int) -> str:
+    """Platform directory of the binary: ``linux64`` (FMI 2) or ``x86_64-linux`` (FMI 3)."""
+    return fmpy.platform if fmi_version == 2 else fmpy.platform_tuple
+
+
+def _shared_library_suffix() -> str:
+    return {"windows": ".dll", "darwin": ".dylib"}.get(fmpy.system, ".so")
+
+
+def stage_fmu(design: PreviewDesign | LinearDesign, fmi_version: int, root: Path,
+              extra_cflags: tuple[str, ...] = ()) -> FmuSpec:
+    """Write the unzipped FMU for ``design`` into the directory ``root`` and compile its binary.
+
+    Parameters
+    ----------
+    design : PreviewDesign or LinearDesign
+    fmi_version : {2, 3}
+    root : Path
+        Empty or non-existent directory.
+    extra_cflags : tuple of str
+        Extra compiler flags (e.g. ``("-g",)``).
+
+    Returns
+    -------
+    FmuSpec
+        The variable table the FMU was rendered from.
+    """
+    spec = fmu_spec(design, fmi_version)
+    root.mkdir(parents=True, exist_ok=True)
+    (root / "modelDescription.xml").write_text(render_model_description(spec), encoding="utf-8")
+    src = root / "sources"
+    src.mkdir(exist_ok=True)
+    for name in (*spec.source_files, *HEADER_FILES):
+        shutil.copyfile(c_source_dir() / name, src / name)
+    (src / "config.h").write_text(render_config_h(spec), encoding="utf-8")
+    if fmi_version == 3:
+        (src / "buildDescription.xml").write_text(render_build_description(spec), encoding="utf-8")
+    res = root / "resources"
+    res.mkdir(exist_ok=True)
+    (res / "design.json").write_text(design.to_json(), encoding="utf-8")
+    lib = root / "binaries" / binary_dir(fmi_version) / (spec.model_identifier
+                                                          + _shared_library_suffix())
+    compile_shared_library(src, spec.source_files, lib, extra_cflags)
+    return spec
+
+
+def _zip_dir(root: Path, target: Path) -> None:
+    files = sorted(p for p in root.rglob("*") if p.is_file())
+    with zipfile.ZipFile(target, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for p in files:
+            info = zipfile.ZipInfo(p.relative_to(root).as_posix(), date_time=_ZIP_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            zf.writestr(info, p.read_bytes())
+
+
+def export_fmu(design: PreviewDesign | LinearDesign, fmi_version: int, path: str | os.PathLike,
+               ) -> Path:
+    """Export ``design`` as a co-simulation FMU at ``path`` (written atomically).
+
+    The preview FMU computes eqs. (13)-(16) once per sample, the linear FMU eq. (21); see
+    ``docs/using-the-fmu.md`` for the variables and the time semantics.
+
+    Parameters
+    ----------
+    design : PreviewDesign or LinearDesign
+        The controller; ``PreviewForceController`` or ``LinearForceController``.
+    fmi_version : {2, 3}
+        FMI version.
+    path : path-like
+        Output ``.fmu`` file; its directory must exist. It is replaced atomically (a temporary
+        file in the same directory and ``os.replace``), so no half-written FMU is ever visible.
+
+    Returns
+    -------
+    Path
+        The FMU path.
+
+    Raises
+    ------
+    CosimError
+        Bad design or FMI version, unsupported sizes, missing compiler, or a failed build.
+    """
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise CosimError(f"output directory {path.parent} does not exist")
+    with tempfile.TemporaryDirectory(prefix="fmu-stage-") as tmp:
+        stage_fmu(design, fmi_version, Path(tmp) / "fmu")
+        fd, partial = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+        os.close(fd)
+        try:
+            _zip_dir(Path(tmp) / "fmu", Path(partial))
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(partial, 0o666 & ~umask)
+            os.replace(partial, path)
+        except BaseException:
+            Path(partial).unlink(missing_ok=True)
+            raise
+    return path
+
+
+def default_cache_dir() -> Path:
+    """``$CONTOUR_COSIM_CACHE`` or ``~/.cache/contour-cosim/fmus``."""
+    env = os.environ.get(CACHE_ENV)
+    if env:
+        return Path(env).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "contour-cosim" / "fmus"
+
+
+def cache_key(design: PreviewDesign | LinearDesign, fmi_version: int) -> str:
+    """Hash of the design digest, the FMI version and the C / renderer sources."""
+    seed = f"{design.digest}|fmi{fmi_version}|{sources_hash()}|{fmpy.platform_tuple}"
+    return hashlib.sha256(seed.encode()).hexdigest()
+
+
+def cached_fmu(design: PreviewDesign | LinearDesign, fmi_version: int,
+               cache_dir: str | os.PathLike | None = None) -> Path:
+    """The FMU of ``design``, exported once and then reused from the cache.
+
+    Parameters
+    ----------
+    design : PreviewDesign or LinearDesign
+    fmi_version : {2, 3}
+    cache_dir : path-like, optional
+        Defaults to :func:`default_cache_dir`.
+
+    Returns
+    -------
+    Path
+        ``<cache_dir>/<ModelIdentifier>-fmi<v>-<key[:20]>.fmu``; repeated calls with an equal
+        design return the same file without rebuilding. Safe with concurrent callers (each
+        export is atomic and produces the same content).
+    """
+    d = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    d.mkdir(parents=True, exist_ok=True)
+    spec = fmu_spec(design, fmi_version)
+    path = d / f"{spec.model_identifier}-fmi{fmi_version}-{cache_key(design, fmi_version)[:20]}.fmu"
+    if not path.is_file():
+        export_fmu(design, fmi_version, path)
+    return path

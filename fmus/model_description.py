@@ -1,0 +1,515 @@
+"""One variable table per design, rendered into modelDescription.xml and the C ``config.h``.
+
+The table (:func:`fmu_spec`) is the single source of truth for the variable names, value
+references, sizes, units and start values of a controller FMU, and for its GUID / instantiation
+token. :func:`render_model_description` and :func:`render_config_h` both read it, so the XML and
+the C variable table cannot drift apart.
+
+Layout of the flat value array (identical for FMI 2 and FMI 3; FMI 2 value reference = flat
+offset of a scalar element, FMI 3 value reference = offset of a variable's first element):
+
+====== ========================== ==========================================================
+offset variable                   meaning
+====== ========================== ==========================================================
+0      ``time`` (FMI 3 only)      independent variable, s
+1      ``f_n``                    input: measured normal contact force f_n(k), N
+2      ``v_n``                    output: normal velocity command u(k)/Kt, m/s
+3      ``e``                      output: force error e(k) = f_n(k) - f_d, N
+4      ``u``                      output: control input u(k), N/s (eq. 16 / eq. 21)
+5      ``T``                      parameter: sample period, s
+6      ``f_d``                    parameter: desired contact force, N
+7      ``Kt``                     parameter: total contact stiffness, N/m
+8...   arrays                     preview: ``preview``, ``x_hat``, ``K``, ``Kpr``, ``L``,
+                                  ``Phi`` (row-major), ``Gamma``, ``H``;
+                                  linear: ``D_num``, ``D_den``
+====== ========================== ==========================================================
+"""
+
+from __future__ import annotations
+
+import hashlib
+import uuid
+from dataclasses import dataclass
+from xml.sax.saxutils import quoteattr
+
+from controllers.design import LinearDesign, PreviewDesign
+from controllers.errors import CosimError
+
+__all__ = [
+    "MAX_N",
+    "MAX_NP",
+    "MAX_ORDER",
+    "MODEL_IDENTIFIERS",
+    "UNITS",
+    "FmuSpec",
+    "Variable",
+    "fmu_spec",
+    "render_build_description",
+    "render_config_h",
+    "render_model_description",
+]
+
+#: layout version: part of the GUID, bump it when the variable layout or semantics change
+LAYOUT_VERSION = "1"
+GENERATION_TOOL = "contour-cosim fmus (layout 1)"
+
+MODEL_IDENTIFIERS = {"preview": "PreviewForceController", "linear": "LinearForceController"}
+SOURCE_FILES = {
+    "preview": ("fmu_wrapper.c", "preview_controller.c"),
+    "linear": ("fmu_wrapper.c", "linear_controller.c"),
+}
+HEADER_FILES = ("controller.h",)
+
+#: sizes beyond these are refused at export (absurd for a force controller; FMU tables explode)
+MAX_N = 64
+MAX_NP = 2000
+MAX_ORDER = 64
+
+#: unit name -> SI base-unit exponents (kg, m, s)
+UNITS: dict[str, dict[str, int]] = {
+    "s": {"s": 1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N/m": {"kg": 1, "s": -2},
+    "N/s": {"kg": 1, "m": 1, "s": -3},
+    "m/s": {"m": 1, "s": -1},
+    "1/s": {"s": -1},
+    "1": {},
+}
+
+_KIND_CODE = {"independent": 1, "input": 2, "output": 3, "parameter": 4}
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One FMU variable (a scalar or an array) in the flat value array."""
+
+    name: str
+    offset: int
+    shape: tuple[int, ...]
+    causality: str
+    variability: str
+    unit: str
+    description: str
+    start: tuple[float, ...] | None = None
+
+    @property
+    def size(self) -> int:
+        """Number of scalar elements."""
+        s = 1
+        for d in self.shape:
+            s *= d
+        return s
+
+    def element_names(self) -> list[str]:
+        """FMI 2 names of the scalar elements: ``name``, ``name[i]`` or ``name[i,j]``, 1-based."""
+        if not self.shape:
+            return [self.name]
+        if len(self.shape) == 1:
+            return [f"{self.name}[{i + 1}]" for i in range(self.shape[0])]
+        rows, cols = self.shape
+        return [f"{self.name}[{i + 1},{j + 1}]" for i in range(rows) for j in range(cols)]
+
+
+@dataclass(frozen=True)
+class FmuSpec:
+    """Everything that defines one FMU: its design, FMI version and variable table."""
+
+    controller: str
+    fmi_version: int
+    design: PreviewDesign | LinearDesign
+    variables: tuple[Variable, ...]
+    nstate: int
+    naux: int
+
+    @property
+    def model_identifier(self) -> str:
+        """``PreviewForceController`` or ``LinearForceController``."""
+        return MODEL_IDENTIFIERS[self.controller]
+
+    @property
+    def nr(self) -> int:
+        """Length of the flat value array."""
+        last = self.variables[-1]
+        return last.offset + last.size
+
+    @property
+    def token(self) -> str:
+        """GUID (FMI 2) / instantiation token (FMI 3), derived from the design digest."""
+        seed = f"{self.model_identifier}|fmi{self.fmi_version}|{self.design.digest}|{LAYOUT_VERSION}"
+        return "{" + str(uuid.UUID(bytes=hashlib.sha256(seed.encode()).digest()[:16], version=5)) + "}"
+
+    @property
+    def declared(self) -> tuple[Variable, ...]:
+        """Variables declared in this FMI version (FMI 2 has no ``time`` variable)."""
+        return tuple(v for v in self.variables if self.fmi_version == 3 or v.name != "time")
+
+    def variable(self, name: str) -> Variable:
+        """The variable called ``name``."""
+        for v in self.variables:
+            if v.name == name:
+                return v
+        raise KeyError(name)
+
+    def value_references(self, name: str) -> list[int]:
+        """Value references of a variable: one per element (FMI 2) or one for it (FMI 3)."""
+        v = self.variable(name)
+        return list(range(v.offset, v.offset + v.size)) if self.fmi_version == 2 else [v.offset]
+
+    @property
+    def source_files(self) -> tuple[str, ...]:
+        """C files compiled into the binary (in ``sources/``)."""
+        return SOURCE_FILES[self.controller]
+
+
+def _flat(m: object) -> tuple[float, ...]:
+    out: list[float] = []
+    for row in m:  # type: ignore[attr-defined]
+        if isinstance(row, tuple | list):
+            out.extend(float(x) for x in row)
+        else:
+            out.append(float(row))
+    return tuple(out)
+
+
+def fmu_spec(design: PreviewDesign | LinearDesign, fmi_version: int) -> FmuSpec:
+    """Build the variable table of the FMU for ``design`` (eqs. 13-16 or eq. 21).
+
+    Parameters
+    ----------
+    design : PreviewDesign or LinearDesign
+        The controller design; its values become the parameters' start values.
+    fmi_version : {2, 3}
+        FMI version of the FMU.
+
+    Returns
+    -------
+    FmuSpec
+
+    Raises
+    ------
+    CosimError
+        For an unsupported FMI version or sizes beyond :data:`MAX_N`, :data:`MAX_NP`,
+        :data:`MAX_ORDER`.
+    """
+    if fmi_version not in (2, 3):
+        raise CosimError(f"FMI version must be 2 or 3, got {fmi_version!r}")
+    if isinstance(design, PreviewDesign):
+        controller = "preview"
+        n, Np = design.n, design.Np
+        if not 1 <= n <= MAX_N:
+            raise CosimError(f"plant order n = {n} is outside 1..{MAX_N}")
+        if not 1 <= Np <= MAX_NP:
+            raise CosimError(
+                f"preview length Np = {Np} is outside 1..{MAX_NP} (for Np = 0 use the linear "
+                "controller or a design with preview)"
+            )
+    elif isinstance(design, LinearDesign):
+        controller = "linear"
+        order = len(design.D_den) - 1
+        if order > MAX_ORDER or len(design.D_num) < 1:
+            raise CosimError(f"D(z) order {order} is outside 0..{MAX_ORDER} or D_num is empty")
+    else:
+        raise CosimError(f"not a controller design: {type(design).__name__}")
+
+    vs: list[Variable] = []
+    off = 0
+
+    def add(name: str, shape: tuple[int, ...], causality: str, unit: str, description: str,
+            start: tuple[float, ...] | None = None) -> None:
+        nonlocal off
+        variability = {"independent": "continuous", "parameter": "fixed"}.get(causality, "discrete")
+        v = Variable(name, off, shape, causality, variability, unit, description, start)
+        if start is not None and len(start) != v.size:
+            raise CosimError(f"{name}: {len(start)} start values for {v.size} elements")
+        vs.append(v)
+        off += v.size
+
+    add("time", (), "independent", "s", "simulation time t = t0 + k T")
+    add("f_n", (), "input", "N", "measured normal contact force f_n(k)", (0.0,))
+    add("v_n", (), "output", "m/s",
+        "normal velocity command v_n(k) = u(k)/Kt, positive towards the workpiece")
+    add("e", (), "output", "N", "force error e(k) = f_n(k) - f_d")
+    add("u", (), "output", "N/s",
+        "control input u(k) (eq. 16)" if controller == "preview" else "u(k) = D(z)(f_d - f_n) (eq. 21)")
+    add("T", (), "parameter", "s", "sample period", (float(design.T),))
+    add("f_d", (), "parameter", "N", "desired contact force", (float(design.f_d),))
+    add("Kt", (), "parameter", "N/m", "total contact stiffness", (float(design.Kt),))
+    if controller == "preview":
+        assert isinstance(design, PreviewDesign)
+        add("preview", (Np,), "input", "N",
+            "previewed force errors p(k+1)..p(k+Np) (eqs. 3, 13)", (0.0,) * Np)
+        add("x_hat", (n,), "output", "N", "current state estimate x_hat(k) (eq. 14)")
+        add("K", (n,), "parameter", "1/s", "feedback gain (eq. 9)", _flat(design.K))
+        add("Kpr", (Np,), "parameter", "1/s", "preview gain (eq. 11)", _flat(design.Kpr))
+        add("L", (n,), "parameter", "1", "Kalman gain of the current estimator (eq. 14)",
+            _flat(design.L))
+        add("Phi", (n, n), "parameter", "1", "plant system matrix, row-major (eq. 2)",
+            _flat(design.Phi))
+        add("Gamma", (n,), "parameter", "s", "plant input vector (eq. 2)", _flat(design.Gamma))
+        add("H", (n,), "parameter", "1", "plant output vector (eq. 2)", _flat(design.H))
+        nstate, naux = n, 0
+    else:
+        assert isinstance(design, LinearDesign)
+        nn, nd = len(design.D_num), len(design.D_den)
+        add("D_num", (nn,), "parameter", "1/s",
+            "numerator of D(z), descending powers of z (eq. 21)", _flat(design.D_num))
+        add("D_den", (nd,), "parameter", "1",
+            "denominator of D(z), descending powers of z, D_den[1] != 0 (eq. 21)",
+            _flat(design.D_den))
+        nstate, naux = nd - 1, 2 * nd
+    return FmuSpec(controller, fmi_version, design, tuple(vs), nstate, naux)
+
+
+# ------------------------------------------------------------------------------------------------
+# rendering
+
+def _num(x: float) -> str:
+    """Shortest round-tripping decimal of a float (valid in XML and in C)."""
+    return repr(float(x))
+
+
+def _attrs(**kw: object) -> str:
+    return "".join(f" {k}={quoteattr(str(v))}" for k, v in kw.items() if v is not None)
+
+
+def _units_xml(spec: FmuSpec, indent: str = "  ") -> list[str]:
+    used = sorted({v.unit for v in spec.declared})
+    lines = [f"{indent}<UnitDefinitions>"]
+    for name in used:
+        exps = UNITS[name]
+        lines.append(f"{indent}  <Unit name={quoteattr(name)}>")
+        lines.append(f"{indent}    <BaseUnit{_attrs(**exps)}/>")
+        lines.append(f"{indent}  </Unit>")
+    lines.append(f"{indent}</UnitDefinitions>")
+    return lines
+
+
+def _dependencies(spec: FmuSpec, v: Variable) -> list[str]:
+    """Names of the input variables an output depends on (direct feedthrough)."""
+    if v.name in ("v_n", "u") and spec.controller == "preview":
+        return ["f_n", "preview"]
+    return ["f_n"]
+
+
+def _description(spec: FmuSpec) -> str:
+    d = spec.design
+    if spec.controller == "preview":
+        assert isinstance(d, PreviewDesign)
+        return (f"Preview force controller with current estimator (eqs. 13-16), n = {d.n}, "
+                f"Np = {d.Np}, T = {d.T} s; design {d.name or 'unnamed'} sha256 {d.digest}")
+    assert isinstance(d, LinearDesign)
+    return (f"Linear force controller u = D(z)(f_d - f_n) (eq. 21), order {d.order}, T = {d.T} s; "
+            f"design {d.name or 'unnamed'} sha256 {d.digest}")
+
+
+def render_model_description(spec: FmuSpec) -> str:
+    """Render ``modelDescription.xml`` for FMI 2.0 or 3.0 from the variable table.
+
+    Parameters
+    ----------
+    spec : FmuSpec
+
+    Returns
+    -------
+    str
+        The XML text (UTF-8).
+    """
+    return _render_md2(spec) if spec.fmi_version == 2 else _render_md3(spec)
+
+
+def _common_head(spec: FmuSpec) -> list[str]:
+    lines = _units_xml(spec)
+    lines += [
+        "  <LogCategories>",
+        '    <Category name="logEvents" description="life-cycle events (debug logging)"/>',
+        '    <Category name="logStatusError" description="refused calls and errors (always on)"/>',
+        "  </LogCategories>",
+        f'  <DefaultExperiment startTime="0.0" stopTime="{_num(round(100 * spec.design.T, 12))}" '
+        f'stepSize="{_num(spec.design.T)}"/>',
+    ]
+    return lines
+
+
+def _render_md2(spec: FmuSpec) -> str:
+    mi = spec.model_identifier
+    lines = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        "<fmiModelDescription" + _attrs(
+            fmiVersion="2.0", modelName=mi, guid=spec.token, description=_description(spec),
+            generationTool=GENERATION_TOOL, variableNamingConvention="structured",
+            numberOfEventIndicators="0") + ">",
+        "  <CoSimulation" + _attrs(
+            modelIdentifier=mi, canHandleVariableCommunicationStepSize="true",
+            canGetAndSetFMUstate="true", canSerializeFMUstate="true",
+            canNotUseMemoryManagementFunctions="true") + ">",
+        "    <SourceFiles>",
+        *[f"      <File name={quoteattr(f)}/>" for f in spec.source_files],
+        "    </SourceFiles>",
+        "  </CoSimulation>",
+    ]
+    lines += _common_head(spec)
+    lines.append("  <ModelVariables>")
+    index: dict[str, list[int]] = {}
+    i = 0
+    for v in spec.declared:
+        idx = []
+        for e, ename in enumerate(v.element_names()):
+            i += 1
+            idx.append(i)
+            attrs = _attrs(name=ename, valueReference=v.offset + e, description=v.description,
+                           causality=v.causality, variability=v.variability,
+                           initial="calculated" if v.causality == "output" else None)
+            real = _attrs(unit=v.unit, start=_num(v.start[e]) if v.start is not None else None)
+            lines.append(f"    <!-- {i} --><ScalarVariable{attrs}><Real{real}/></ScalarVariable>")
+        index[v.name] = idx
+    lines.append("  </ModelVariables>")
+    lines.append("  <ModelStructure>")
+    outputs = [v for v in spec.declared if v.causality == "output"]
+    for section in ("Outputs", "InitialUnknowns"):
+        lines.append(f"    <{section}>")
+        for v in outputs:
+            deps = " ".join(str(j) for name in _dependencies(spec, v) for j in index[name])
+            for j in index[v.name]:
+                lines.append(f"      <Unknown index=\"{j}\" dependencies=\"{deps}\"/>"
+                             if section == "Outputs" else f"      <Unknown index=\"{j}\"/>")
+        lines.append(f"    </{section}>")
+    lines.append("  </ModelStructure>")
+    lines.append("</fmiModelDescription>")
+    return "\n".join(lines) + "\n"
+
+
+def _render_md3(spec: FmuSpec) -> str:
+    mi = spec.model_identifier
+    lines = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        "<fmiModelDescription" + _attrs(
+            fmiVersion="3.0", modelName=mi, instantiationToken=spec.token,
+            description=_description(spec), generationTool=GENERATION_TOOL,
+            variableNamingConvention="flat") + ">",
+        "  <CoSimulation" + _attrs(
+            modelIdentifier=mi, canHandleVariableCommunicationStepSize="true",
+            canGetAndSetFMUState="true", canSerializeFMUState="true", hasEventMode="false",
+            providesIntermediateUpdate="false") + "/>",
+    ]
+    lines += _common_head(spec)
+    lines.append("  <ModelVariables>")
+    for v in spec.declared:
+        start = " ".join(_num(x) for x in v.start) if v.start is not None else None
+        attrs = _attrs(name=v.name, valueReference=v.offset, description=v.description,
+                       causality=v.causality, variability=v.variability,
+                       initial="calculated" if v.causality == "output" else None,
+                       unit=v.unit, start=start)
+        if v.shape:
+            lines.append(f"    <Float64{attrs}>")
+            lines.extend(f'      <Dimension start="{d}"/>' for d in v.shape)
+            lines.append("    </Float64>")
+        else:
+            lines.append(f"    <Float64{attrs}/>")
+    lines.append("  </ModelVariables>")
+    lines.append("  <ModelStructure>")
+    outputs = [v for v in spec.declared if v.causality == "output"]
+    for v in outputs:
+        deps = " ".join(str(spec.variable(n).offset) for n in _dependencies(spec, v))
+        lines.append(f'    <Output valueReference="{v.offset}" dependencies="{deps}"/>')
+    for v in outputs:
+        lines.append(f'    <InitialUnknown valueReference="{v.offset}"/>')
+    lines.append("  </ModelStructure>")
+    lines.append("</fmiModelDescription>")
+    return "\n".join(lines) + "\n"
+
+
+def render_build_description(spec: FmuSpec) -> str:
+    """``sources/buildDescription.xml`` (FMI 3): the source files and their language."""
+    files = "\n".join(f"      <SourceFile name={quoteattr(f)}/>" for f in spec.source_files)
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n'
+        '<fmiBuildDescription fmiVersion="3.0">\n'
+        f"  <BuildConfiguration modelIdentifier={quoteattr(spec.model_identifier)}>\n"
+        '    <SourceFileSet language="C99">\n'
+        f"{files}\n"
+        "    </SourceFileSet>\n"
+        "  </BuildConfiguration>\n"
+        "</fmiBuildDescription>\n"
+    )
+
+
+def _c_string(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _c_table(items: list[str], per_line: int = 8) -> str:
+    rows = [", ".join(items[i:i + per_line]) for i in range(0, len(items), per_line)]
+    return "{ \\\n    " + ", \\\n    ".join(rows) + " \\\n}"
+
+
+def render_config_h(spec: FmuSpec) -> str:
+    """Render the C ``config.h``: identifiers, token, sizes, offsets and start values.
+
+    Parameters
+    ----------
+    spec : FmuSpec
+
+    Returns
+    -------
+    str
+        C99 header text.
+    """
+    d = spec.design
+    nr = spec.nr
+    start = [0.0] * nr
+    kinds = [0] * nr
+    names = ['"(none)"'] * nr
+    sizes = [0] * nr
+    for v in spec.variables:
+        declared = spec.fmi_version == 3 or v.name != "time"
+        for e, ename in enumerate(v.element_names()):
+            if v.start is not None:
+                start[v.offset + e] = v.start[e]
+            kinds[v.offset + e] = _KIND_CODE[v.causality] if declared else 0
+            names[v.offset + e] = _c_string(ename)
+        sizes[v.offset] = v.size if declared else 0
+    lines = [
+        f"/* config.h -- generated by fmus/model_description.py for {spec.model_identifier},",
+        f" * FMI {spec.fmi_version}.0, design sha256 {d.digest}. Do not edit: re-export instead. */",
+        "#ifndef FMU_CONFIG_H",
+        "#define FMU_CONFIG_H",
+        "",
+        f"#define FMI_VERSION {spec.fmi_version}",
+        f"#define MODEL_IDENTIFIER {spec.model_identifier}",
+        f"#define MODEL_IDENTIFIER_STRING {_c_string(spec.model_identifier)}",
+        f"#define INSTANTIATION_TOKEN {_c_string(spec.token)}",
+        f"#define DESIGN_DIGEST {_c_string(d.digest)}",
+        f"#define CONTROLLER_{spec.controller.upper()} 1",
+        "",
+        f"#define NR {nr}          /* length of the flat value array */",
+        f"#define NSTATE {spec.nstate}  /* controller state dimension */",
+        f"#define NAUX {spec.naux}    /* derived parameters */",
+    ]
+    if spec.controller == "preview":
+        assert isinstance(d, PreviewDesign)
+        lines += [f"#define N_X {d.n}", f"#define N_P {d.Np}"]
+    else:
+        assert isinstance(d, LinearDesign)
+        lines += [f"#define N_D_NUM {len(d.D_num)}", f"#define N_D_DEN {len(d.D_den)}"]
+    lines.append("")
+    for v in spec.variables:
+        lines.append(f"#define OFF_{v.name.upper()} {v.offset}  /* {v.name}: {v.size} x {v.unit} */")
+    lines += [
+        "",
+        "/* start values, one per flat slot */",
+        f"#define START_VALUES {_c_table([_num(x) for x in start], 4)}",
+        "",
+        "/* kind of each slot: 0 none, 1 independent, 2 input, 3 output, 4 parameter */",
+        f"#define SLOT_KINDS {_c_table([str(k) for k in kinds], 16)}",
+        "",
+        "/* name of each slot (for messages) */",
+        f"#define SLOT_NAMES {_c_table(names, 6)}",
+        "",
+        "/* FMI 3: size of the variable starting at each slot (0: no variable starts there) */",
+        f"#define VAR_SIZES {_c_table([str(s) for s in sizes], 16)}",
+        "",
+        "#endif /* FMU_CONFIG_H */",
+        "",
+    ]
+    return "\n".join(lines)
+
