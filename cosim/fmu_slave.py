@@ -54,10 +54,9 @@ class ControllerSlave:
         try:
             fmpy.extract(str(path), self._unzipdir)
             cls = FMU2Slave if self.fmi_version == 2 else FMU3Slave
-            kw = (dict(guid=md.guid) if self.fmi_version == 2
-                  else dict(instantiationToken=md.instantiationToken))
-            self._fmu = cls(unzipDirectory=self._unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
-                            instanceName=instance_name, **kw)
+            # fmpy keeps FMI 3's instantiationToken in ``guid``
+            self._fmu = cls(guid=md.guid, unzipDirectory=self._unzipdir,
+                            modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
             self._fmu.instantiate()
         except Exception as exc:
             shutil.rmtree(self._unzipdir, ignore_errors=True)
@@ -78,9 +77,9 @@ class ControllerSlave:
             self._set = self._fmu.fmi3SetFloat64
             self._get = self._fmu.fmi3GetFloat64
             self._step = self._fmu.fmi3DoStep
-            self._evt = ctypes.c_int(0)
-            self._term = ctypes.c_int(0)
-            self._early = ctypes.c_int(0)
+            self._evt = ctypes.c_bool(False)
+            self._term = ctypes.c_bool(False)
+            self._early = ctypes.c_bool(False)
             self._last = ctypes.c_double(0.0)
 
     @staticmethod

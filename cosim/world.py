@@ -95,9 +95,9 @@ class ModelWorld:
         self.roller_radius = roller_radius
         ss = observer_canonical(arm.num, arm.den, arm.T)
         self._Phi, self._G, self._H, self._J = ss.Phi, ss.Gamma, ss.H, ss.J
-        self._dc = np.linalg.solve(np.eye(ss.n) - ss.Phi, ss.Gamma)
         self._x = np.zeros((2, ss.n))
         self._sp = np.zeros(2)
+        self._origin = np.zeros(2)
         self._rng = np.random.default_rng(seed)
         self._noise = noise
         self._preview_noise = preview_noise
@@ -105,20 +105,21 @@ class ModelWorld:
         self._meas = np.zeros(2)
 
     def reset(self, tcp_xy: np.ndarray) -> None:
-        tcp_xy = np.asarray(tcp_xy, float)
-        self._x = np.outer(tcp_xy, self._dc)
-        self._sp = tcp_xy.copy()
+        # A(z) acts on position changes from the rest position (as identified, footnote 1)
+        self._origin = np.asarray(tcp_xy, float).copy()
+        self._x[:] = 0.0
+        self._sp = self._origin.copy()
         self._update()
 
     def set_setpoint(self, xy: np.ndarray) -> None:
         self._sp = np.asarray(xy, float).copy()
 
     def advance_sample(self) -> None:
-        self._x = self._x @ self._Phi.T + np.outer(self._sp, self._G)
+        self._x = self._x @ self._Phi.T + np.outer(self._sp - self._origin, self._G)
         self._update()
 
     def _pos(self) -> np.ndarray:
-        return self._x @ self._H + self._J * self._sp
+        return self._origin + self._x @ self._H + self._J * (self._sp - self._origin)
 
     def _update(self) -> None:
         q = self.workpiece.query(self._pos()[None, :])
