@@ -60,8 +60,9 @@ Interface for the co-simulation master
             ...                         # contact forces (applyExternalForce) here
             pybullet.stepSimulation(physicsClientId=cid)
 
-The master owns ``stepSimulation`` and must set pybullet's ``fixedTimeStep`` to
-``physics_dt`` (:meth:`configure_physics` does it). :meth:`set_setpoint` must be called once
+The master owns ``stepSimulation``; the constructor sets pybullet's ``fixedTimeStep`` to
+``physics_dt`` in the robot's client (:meth:`configure_physics`; call it again if something
+else changes the step). :meth:`set_setpoint` must be called once
 per sample, after the previous sample's ``substeps_per_sample`` sub-steps; calling it early
 raises ``RuntimeError`` (like an FMU refusing a doStep at the wrong time). Sub-steps beyond
 ``substeps_per_sample`` hold the last reference.
@@ -150,10 +151,13 @@ class CartesianPositionController:
             model = DiscreteTF.from_mapping(model)
         if abs(model.T - T) > 1e-12:
             raise CosimError(f"model sample period {model.T} s differs from T = {T} s")
-        if normalise_dc:
-            model = model.with_dc_gain(1.0)
         if not np.all(np.abs(model.poles) < 1):
             raise CosimError("the imposed arm model must be stable (poles inside |z| < 1)")
+        if model.relative_degree < 1:
+            raise CosimError("the imposed arm model must be strictly proper (deg num < deg den):"
+                             " the tcp cannot answer a set-point within the same sample")
+        if normalise_dc:
+            model = model.with_dc_gain(1.0)
         self.robot = robot
         self.T = float(T)
         self.physics_dt = float(physics_dt)
@@ -163,6 +167,9 @@ class CartesianPositionController:
         self.interpolation = interpolation
         self._A, self._B, self._C, _ = model.state_space()
         rot = np.eye(3) if tcp_rotation is None else np.asarray(tcp_rotation, dtype=float)
+        if rot.shape != (3, 3) or not np.allclose(rot.T @ rot, np.eye(3), atol=1e-9) \
+                or np.linalg.det(rot) < 0:
+            raise CosimError("tcp_rotation must be a 3x3 rotation matrix")
         self._t_tcp = np.eye(4)
         self._t_tcp[:3, :3] = rot
         self._q_reference = np.asarray(q_reference, dtype=float)
@@ -175,6 +182,7 @@ class CartesianPositionController:
         self._v1 = np.zeros(3)
         self._q_next = np.zeros(6)
         self._i = 0
+        self.configure_physics()
 
     # set-up ---------------------------------------------------------------------------------
     def configure_physics(self) -> None:

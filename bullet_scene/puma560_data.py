@@ -28,7 +28,9 @@ Notes from the source: link 1's mass is 0 ("Armstrong found no value for it and 
 appear in the equation for tau1"); its centre of mass lies on joint 1's axis, so its mass has
 no effect on the arm's motion. The current toolbox file widens the joint limits of joints 2-4
 for its own IK demos and keeps the real arm's limits (Wang & Chen) in comments; ``QLIM`` below
-holds the real arm's limits (these are also the values of the toolbox's earlier releases).
+holds the real arm's limits, which are also the active values in the toolbox's earlier version
+of the file (commit ``078064ded7a20389f87f0b903bd6cddc3d53d8ea``, where ``d1`` is rounded to
+0.672 m).
 The motor armature, gear ratio and friction data of the source are not used (the simulated
 position servo is stiff, see :mod:`bullet_scene.position_controller`).
 """

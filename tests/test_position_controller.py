@@ -122,6 +122,10 @@ def test_bad_use_is_refused(robot):
         CartesianPositionController(robot, model=DiscreteTF((0.5,), (1.0, -0.5), 0.01))
     with pytest.raises(CosimError, match="stable"):
         CartesianPositionController(robot, model=DiscreteTF((0.5,), (1.0, -1.5), 0.028))
+    with pytest.raises(CosimError, match="strictly proper"):
+        CartesianPositionController(robot, model=DiscreteTF((0.5, 0.0), (1.0, -0.5), 0.028))
+    with pytest.raises(CosimError, match="rotation"):
+        CartesianPositionController(robot, tcp_rotation=np.diag([1.0, 1.0, -1.0]))
     ctrl = CartesianPositionController(robot)
     with pytest.raises(RuntimeError, match="reset"):
         ctrl.set_setpoint(WORK_TCP)
@@ -157,3 +161,14 @@ def test_robot_base_offset_is_respected():
         assert_allclose(robot.tcp_position(), target, atol=1e-6)
         ys, _, _ = _run(robot, ctrl, [target + STEP] * 25)
         assert_allclose(ys[-1], target + STEP, atol=2e-5)
+
+
+def test_tilted_tool_orientation_is_held(robot):
+    c, s = np.cos(0.2), np.sin(0.2)
+    rot = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])  # tool tilted 0.2 rad about y
+    ctrl = CartesianPositionController(robot, tcp_rotation=rot)
+    p0 = np.array(WORK_TCP)
+    ctrl.reset(p0)
+    ys, _, rots = _run(robot, ctrl, [p0 + STEP] * 25)
+    assert np.max(np.abs(rots - rot)) < 1e-5
+    assert_allclose(ys[-1], p0 + STEP, atol=2e-5)
