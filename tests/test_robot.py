@@ -76,6 +76,9 @@ def test_link_frames_are_dh_frames(cid):
         frames = kin.fk_all(q)
         assert_allclose(robot.link_pose("base_link"), frames[0], atol=1e-9)
         assert_allclose(robot.link_pose("link_6"), frames[6], atol=1e-6)
+        for i in range(1, 6):  # link_i's URDF frame: DH frame i-1 turned by q_i about z
+            want = frames[i - 1] @ kin.dh_transform(q[i - 1], 0.0, 0.0, 0.0)
+            assert_allclose(robot.link_pose(f"link_{i}"), want, atol=1e-6)
         assert_allclose(robot.tcp_pose(), kin.tcp_from_wrist(frames[6]), atol=1e-6)
         assert_allclose(robot.tcp_position(), kin.tcp_from_wrist(frames[6])[:3, 3], atol=1e-6)
 
