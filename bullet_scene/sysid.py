@@ -338,6 +338,8 @@ def identify(
     n = round(duration / T)
     u = excitation(n, seed, amplitude)
     y = record_free_space(u, physics_dt=physics_dt, T=T, model=model)
+    # motion along z (not commanded) relative to the commanded motion, before any noise
+    cross = float(np.linalg.norm(y[:, 2]) / np.linalg.norm(y[:, :2]))
     if noise_std > 0:
         y = y + np.random.default_rng(seed + 1).normal(0.0, noise_std, size=y.shape)
     axes = {}
@@ -347,8 +349,6 @@ def identify(
     us, ys = [u[:, 0], u[:, 1]], [y[:, 0], y[:, 1]]
     mc = fit_model(us, ys, order, T)
     combined = AxisFit("combined", mc, _nrms_fit(mc, us, ys))
-    # motion along z (not commanded) relative to the commanded motion
-    cross = float(np.linalg.norm(y[:, 2]) / np.linalg.norm(y[:, :2]))
     return Identification(T, physics_dt, seed, float(duration), order, amplitude, axes,
                           combined, cross, {"noise_std_m": noise_std})
 
