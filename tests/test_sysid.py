@@ -96,3 +96,12 @@ def test_cli_bad_input(tmp_path, capsys):
     assert "order 3/3" in capsys.readouterr().err
     assert main(["sysid", "--out", str(tmp_path / "missing" / "p.json")]) == 2
     assert main(["sysid", "--duration", "-1"]) == 2
+
+
+def test_identifies_whatever_the_arm_does():
+    """The fit measures the simulated arm, not eq. (17): impose another model, get it back."""
+    other = DiscreteTF.from_zpk([], [0.7, 0.3], 0.21, 0.028)  # A(1) = 1, one-sample delay
+    r = sysid.identify(seed=5, duration=8.0, order=(0, 2), model=other)
+    got = np.sort(r.combined.model.poles.real)
+    assert_allclose(got, [0.3, 0.7], atol=1e-3)
+    assert not r.ok  # its dominant pole is 0.7, not eq. (17)'s 0.589
