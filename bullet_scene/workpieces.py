@@ -440,13 +440,17 @@ class Workpiece:
             return pts[0], nrm[0]
         return pts.reshape(*sa.shape, 2), nrm.reshape(*sa.shape, 2)
 
-    def offset_path(self, offset: float, spacing: float = 1e-4, s_range=None) -> np.ndarray:
+    def offset_path(
+        self, offset: float, spacing: float = 1e-4, s_range=None, trim_concave: bool = True
+    ) -> np.ndarray:
         """Points of the exact parallel curve at ``offset`` on the free side, m.
 
         Along segments and arcs it is ``point_at(s) + offset * normal_at(s)``; at a convex
         corner the curve follows the circle of radius ``offset`` about the corner. At a concave
-        corner the two faces' parallels are returned as they are (they cross: a roller there
-        touches both faces).
+        corner between two straight segments the two faces' parallels cross; with
+        ``trim_concave`` (default) each is cut at their intersection (the point where a roller
+        centre is ``offset`` from both faces), otherwise both are returned whole (the path then
+        jumps back at the corner). Concave corners next to an arc are never trimmed.
 
         Parameters
         ----------
@@ -465,9 +469,18 @@ class Workpiece:
         s_lo, s_hi = (0.0, self.length) if s_range is None else s_range
         out: list[np.ndarray] = []
         bounds = np.concatenate([self._s0, [self.length]])
-        for i in range(len(self.pieces)):
-            a = max(s_lo, bounds[i] if i > 0 else -np.inf)
-            b = min(s_hi, bounds[i + 1] if i < len(self.pieces) - 1 else np.inf)
+        n = len(self.pieces)
+        trim = np.zeros(max(n - 1, 0))  # parallel length cut on each side of a junction
+        if trim_concave:
+            for j in range(n - 1):
+                both = isinstance(self.pieces[j], _Segment) and isinstance(
+                    self.pieces[j + 1], _Segment
+                )
+                if both and self._turns[j] < -1e-12:
+                    trim[j] = offset * math.tan(-self._turns[j] / 2.0)
+        for i in range(n):
+            a = max(s_lo, bounds[i] + trim[i - 1] if i > 0 else -np.inf)
+            b = min(s_hi, bounds[i + 1] - trim[i] if i < n - 1 else np.inf)
             if b <= a:
                 continue
             m = max(2, math.ceil((b - a) / spacing) + 1)
@@ -601,6 +614,7 @@ class Workpiece:
         height: float = 0.008,
         thickness: float = 0.03,
         rgba: Sequence[float] = (0.55, 0.58, 0.66, 1.0),
+        visual_bottom: float | None = None,
     ) -> int:
         """Create the workpiece in a pybullet client; returns its body id.
 
@@ -622,6 +636,9 @@ class Workpiece:
             Visual depth of the plate into the material, m.
         rgba : sequence of float
             Visual colour.
+        visual_bottom : float, optional
+            Height of the visual block's bottom face, m (e.g. 0 to stand on the floor);
+            default the plate's bottom ``z - height/2``.
         """
         import pybullet as pb
 
@@ -653,8 +670,9 @@ class Workpiece:
         back = line + thickness * vn / np.maximum(cos_half, 0.3)[:, None]
         ring = [line, back]
         vv = []
+        zb = z0 if visual_bottom is None else float(visual_bottom)
         for poly in ring:
-            for zz in (z0, z1):
+            for zz in (zb, z1):
                 vv.append(np.column_stack([poly, np.full(m, zz)]))
         vis_verts = np.concatenate(vv)  # blocks: front-bottom, front-top, back-bottom, back-top
         fb, ft, bb, bt = (k * m for k in range(4))

@@ -1,0 +1,428 @@
+"""The co-simulation's physical world: PUMA 560 + roller tool, a workpiece, contact and sensors.
+
+:class:`Scene` owns one private pybullet DIRECT client (never the global one) and everything in
+it. The co-simulation master uses it once per sample ``T``::
+
+    with Scene("step", force_noise_std=0.2, seed=1) as scene:
+        scene.reset(scene.start_position(s=0.0, gap=0.002))   # free space, sensor tared
+        for k in range(n):
+            f = scene.measured_force()          # (fx, fy) N, force of the workpiece on the tool
+            ...                                 # controller FMU, normal/tangent from f
+            offsets = scene.preview(n_hat, t_hat, spacing=v * T, n_points=5)
+            scene.set_setpoint(xy)              # Cartesian tcp set-point (m, world)
+            scene.advance_sample()              # T of physics: controller sub-steps + contact
+
+Coordinate layout (world frame = the robot's DH frame 0)
+--------------------------------------------------------
+- The PUMA 560 base (DH frame 0, on the mounting surface; the shoulder is ``d1`` above it)
+  is at the world origin; ``z`` up.
+- The tool points straight down, its orientation fixed in the world; the tcp (roller centre)
+  moves in the horizontal plane ``z = tcp_height`` (default: the height of
+  :data:`bullet_scene.kinematics.WORK_TCP`, the arm's comfortable working point).
+- The workpiece's local frame (edge starting at its origin heading ``+x``, material at ``+y``,
+  see :mod:`bullet_scene.workpieces`) is placed with its origin at ``edge_origin`` (default
+  ``(0.46, 0.10)`` m) and turned by ``edge_yaw`` (default -90°): the lead-in edge is the line
+  ``x = 0.46`` m, travelled toward ``-y``; the material is on the far side (``x > 0.46``),
+  the roller on the robot side, so the roller centre runs along ``x = 0.45`` m (the ``x`` of
+  ``WORK_TCP``) from ``y = 0.10`` m toward ``y = -0.20`` m. Convex turns bend the edge away from
+  the robot (``+x``). The workpiece is drawn as a block from the floor (``z = 0``) up to
+  ``tcp_height + plate_height / 2``; a grey floor is drawn at ``z = 0`` (visual only).
+- The measured force, the true contact force and the preview offsets are in the tool frame
+  {T} of the paper, which is parallel to the world frame (approach 2): ``x, y`` world axes.
+
+Sign conventions: forces are the force **the workpiece exerts on the tool** (pointing from
+the edge toward the tool, ``K_t d n``); ``penetration`` is ``r - distance(roller centre, edge)``
+(positive in contact, negative = the gap); preview offsets are positive where the edge ahead
+comes toward the tool (see :mod:`bullet_scene.sensors`).
+
+Per-sample cost is kept low: ids are cached, the sub-step loop only calls the controller's
+``substep``, the contact's ``apply`` (one ``getLinkState``, a few float operations, one
+``applyExternalForce``) and ``stepSimulation``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+
+from bullet_scene.contact import KT_PAPER, BulletContact, ContactState, EdgeContact
+from bullet_scene.kinematics import WORK_TCP
+from bullet_scene.position_controller import CartesianPositionController
+from bullet_scene.robot import Robot
+from bullet_scene.sensors import (
+    WORKPIECE_RAY_GROUP,
+    PreviewReading,
+    PreviewSensor,
+    WristForceSensor,
+    exact_preview,
+)
+from bullet_scene.workpieces import EdgeQuery, Workpiece, make_workpiece
+from controllers.errors import CosimError
+
+__all__ = ["DEFAULT_EDGE_ORIGIN", "DEFAULT_EDGE_YAW", "Scene"]
+
+#: World position of the workpiece's local origin (the edge's first point), m.
+DEFAULT_EDGE_ORIGIN: tuple[float, float] = (0.46, 0.10)
+#: Rotation of the workpiece's local frame about world z, rad.
+DEFAULT_EDGE_YAW: float = -math.pi / 2
+
+
+class Scene:
+    """A PUMA 560 with a roller on a wrist F/T sensor pressing a workpiece edge.
+
+    Parameters
+    ----------
+    contour : str, pathlib.Path or Workpiece
+        ``straight``, ``step``, ``step-concave``, ``curved``, ``curved-concave``, a CSV contour
+        file (mm, see :func:`bullet_scene.workpieces.contour_from_csv`), or a workpiece in its
+        local frame.
+    physics_dt : float
+        Physics step, s (default 1 ms); ``sample_time`` must be a multiple of it.
+    sample_time : float
+        Set-point / measurement period ``T``, s (the paper's 28 ms).
+    stiffness : float
+        Contact stiffness ``K_t``, N/m (default the paper's 13.85 N/mm).
+    damping : float
+        Contact damping, N s/m (default 0).
+    friction : float
+        Roller–edge Coulomb friction coefficient (default 0: ideal roller bearing).
+    force_noise_std : float
+        Standard deviation of the wrist force noise per component, N.
+    preview_noise_std : float
+        Standard deviation of the preview offset noise, m.
+    seed : int
+        Seed of the noise generators (force and preview have independent streams).
+    edge_origin, edge_yaw : tuple of float, float
+        Placement of the workpiece (see the module docstring), m and rad.
+    tcp_height : float
+        Height of the tcp plane, m.
+    plate_height : float
+        Thickness of the workpiece plate around the tcp plane, m (the ray-cast target).
+    smoothing_mm : float, optional
+        Smoothing of a CSV contour (see :func:`~bullet_scene.workpieces.contour_from_csv`).
+    arm_model : optional
+        Cartesian dynamics imposed by the position controller (default eq. (17)); a
+        :class:`~bullet_scene.arm_model.DiscreteTF` or a plant-file mapping.
+    preview_half_length : float
+        Half-length of each preview ray across the edge, m.
+    """
+
+    def __init__(
+        self,
+        contour: str | Path | Workpiece = "straight",
+        *,
+        physics_dt: float = 1e-3,
+        sample_time: float = 0.028,
+        stiffness: float = KT_PAPER,
+        damping: float = 0.0,
+        friction: float = 0.0,
+        force_noise_std: float = 0.0,
+        preview_noise_std: float = 0.0,
+        seed: int = 0,
+        edge_origin: Sequence[float] = DEFAULT_EDGE_ORIGIN,
+        edge_yaw: float = DEFAULT_EDGE_YAW,
+        tcp_height: float = WORK_TCP[2],
+        plate_height: float = 0.008,
+        smoothing_mm: float | None = None,
+        arm_model=None,
+        preview_half_length: float = 0.15,
+    ) -> None:
+        for name, val in (("stiffness", stiffness), ("physics_dt", physics_dt),
+                          ("sample_time", sample_time)):
+            if not (math.isfinite(val) and val > 0):
+                raise CosimError(f"{name} must be positive, got {val}")
+        for name, val in (("damping", damping), ("friction", friction),
+                          ("force_noise_std", force_noise_std),
+                          ("preview_noise_std", preview_noise_std)):
+            if not (math.isfinite(val) and val >= 0):
+                raise CosimError(f"{name} must be >= 0, got {val}")
+        local = contour if isinstance(contour, Workpiece) else make_workpiece(
+            contour, smoothing_mm=smoothing_mm
+        )
+        self.workpiece: Workpiece = local.transformed(edge_origin, edge_yaw)
+        self.physics_dt = float(physics_dt)
+        self.sample_time = float(sample_time)
+        self.tcp_height = float(tcp_height)
+        self.seed = int(seed)
+        force_seq, preview_seq = np.random.SeedSequence(self.seed).spawn(2)
+
+        self.client: int = pb.connect(pb.DIRECT)
+        if self.client < 0:
+            raise CosimError("pybullet.connect(DIRECT) failed")
+        try:
+            cid = self.client
+            pb.setGravity(0.0, 0.0, -9.81, physicsClientId=cid)
+            self.robot = Robot(cid)
+            self.controller = CartesianPositionController(
+                self.robot, T=self.sample_time, physics_dt=self.physics_dt, model=arm_model
+            )
+            self.controller.configure_physics()
+            links = self.robot.link_index
+            self._tcp_link = links["tcp"]
+            self._roller_link = links["roller"]
+            shape = pb.getCollisionShapeData(self.robot.body, self._roller_link,
+                                             physicsClientId=cid)
+            if not shape or shape[0][2] != pb.GEOM_SPHERE:
+                raise CosimError("the robot's roller link must have one sphere collision shape")
+            #: roller radius, m (from the URDF's sphere collision shape)
+            self.roller_radius: float = float(shape[0][3][0])
+            self.workpiece_body = self.workpiece.build_body(
+                cid, self.tcp_height, height=plate_height, visual_bottom=0.0
+            )
+            floor = pb.createVisualShape(pb.GEOM_BOX, halfExtents=[1.2, 1.2, 0.002],
+                                         rgbaColor=[0.82, 0.82, 0.80, 1.0], physicsClientId=cid)
+            pb.createMultiBody(0.0, -1, floor, [0.2, 0.0, -0.002], physicsClientId=cid)
+            pb.setCollisionFilterGroupMask(self.workpiece_body, -1, WORKPIECE_RAY_GROUP, 1,
+                                           physicsClientId=cid)
+            for link in range(-1, pb.getNumJoints(self.robot.body, physicsClientId=cid)):
+                pb.setCollisionFilterPair(self.robot.body, self.workpiece_body, link, -1, 0,
+                                          physicsClientId=cid)
+            self.contact_model = EdgeContact(
+                self.workpiece, self.roller_radius, stiffness, damping, friction
+            )
+            self.contact = BulletContact(
+                self.contact_model, cid, self.robot.body, self._roller_link, self._tcp_link
+            )
+            self.force_sensor = WristForceSensor(
+                cid, self.robot.body, self.robot.joint_index["ft_sensor"],
+                noise_std=force_noise_std, rng=np.random.default_rng(force_seq),
+            )
+            self.preview_sensor = PreviewSensor(
+                cid, self.workpiece_body, self.tcp_height, half_length=preview_half_length,
+                noise_std=preview_noise_std, rng=np.random.default_rng(preview_seq),
+            )
+        except Exception:
+            pb.disconnect(physicsClientId=self.client)
+            raise
+        self._substeps = self.controller.substeps_per_sample
+        self._sample = 0
+        self._noise = np.zeros(2)
+        self._is_reset = False
+        self._closed = False
+
+    # ----------------------------------------------------------------- life cycle
+    def __enter__(self) -> Scene:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Disconnect the pybullet client (idempotent)."""
+        if not self._closed:
+            pb.disconnect(physicsClientId=self.client)
+            self._closed = True
+
+    # ----------------------------------------------------------------- set-up
+    @property
+    def stiffness(self) -> float:
+        """Contact stiffness ``K_t``, N/m."""
+        return self.contact_model.stiffness
+
+    @property
+    def sample_index(self) -> int:
+        """Samples advanced since :meth:`reset`."""
+        return self._sample
+
+    @property
+    def time(self) -> float:
+        """Simulated time since :meth:`reset`, s (from the integer sample counter)."""
+        return self._sample * self.sample_time
+
+    def start_position(self, s: float = 0.0, gap: float = 0.002) -> np.ndarray:
+        """A free-space tcp position ``(x, y)`` opposite arc length ``s``, ``gap`` clear of the edge.
+
+        Parameters
+        ----------
+        s : float
+            Arc length along the edge, m.
+        gap : float
+            Clearance between the roller surface and the edge, m (negative: pressed in).
+        """
+        wp = self.workpiece
+        return wp.point_at(s) + (self.roller_radius + gap) * wp.normal_at(s)
+
+    def reset(self, tcp_xy: Sequence[float], settle_samples: int = 3) -> None:
+        """Put the arm at rest with the tcp at ``(x, y, tcp_height)`` and tare the wrist sensor.
+
+        The arm settles for ``settle_samples`` samples with the contact force switched off, the
+        sensor is tared (tool weight removed), then the contact is switched on and the sample
+        counter and time restart at 0. Start in free space (see :meth:`start_position`) unless
+        a sudden contact force is wanted.
+        """
+        xyz = self._xyz(tcp_xy)
+        self.controller.reset(xyz)
+        self.contact.enabled = False
+        for _ in range(max(1, int(settle_samples))):
+            self.controller.set_setpoint(xyz)
+            self._run_substeps()
+        self.force_sensor.tare()
+        self.contact.enabled = True
+        self._sample = 0
+        self._noise = np.zeros(2)
+        self._is_reset = True
+
+    def _xyz(self, xy: Sequence[float]) -> np.ndarray:
+        v = np.asarray(xy, dtype=float).reshape(-1)
+        if v.size not in (2, 3) or not np.all(np.isfinite(v)):
+            raise CosimError(f"tcp position must be 2 finite numbers (x, y) in m, got {xy!r}")
+        return np.array([v[0], v[1], self.tcp_height])
+
+    # ----------------------------------------------------------------- stepping
+    def set_setpoint(self, xy: Sequence[float]) -> None:
+        """Cartesian tcp set-point ``(x, y)`` (m, world) for the coming sample."""
+        if not self._is_reset:
+            raise CosimError("Scene.reset() must be called before set_setpoint()")
+        self.controller.set_setpoint(self._xyz(xy))
+
+    def _run_substeps(self) -> None:
+        substep = self.controller.substep
+        apply = self.contact.apply
+        step = pb.stepSimulation
+        cid = self.client
+        for _ in range(self._substeps):
+            substep()
+            apply()
+            step(physicsClientId=cid)
+
+    def advance_sample(self) -> None:
+        """Run one sample ``T`` of physics: controller sub-steps, contact force every sub-step."""
+        if not self._is_reset:
+            raise CosimError("Scene.reset() must be called before advance_sample()")
+        self._run_substeps()
+        self._sample += 1
+        if self.force_sensor.noise_std > 0:
+            self._noise = self.force_sensor.rng.normal(0.0, self.force_sensor.noise_std, 2)
+
+    # ----------------------------------------------------------------- measurements
+    def measured_force(self) -> np.ndarray:
+        """Wrist sensor reading ``(fx, fy)``, N: tared, tool frame (= world axes), with noise.
+
+        The force the workpiece exerts on the tool (pointing from the edge to the tool). The
+        noise sample is drawn once per :meth:`advance_sample`, so repeated calls agree.
+        """
+        return self.force_sensor.force_world()[:2] + self._noise
+
+    def measured_force_noiseless(self) -> np.ndarray:
+        """Wrist sensor reading ``(fx, fy, fz)``, N, tared, without noise."""
+        return self.force_sensor.force_world()
+
+    def tcp_position(self) -> np.ndarray:
+        """tcp (roller centre) position ``(x, y, z)``, m, world."""
+        st = pb.getLinkState(self.robot.body, self._tcp_link, computeForwardKinematics=1,
+                             physicsClientId=self.client)
+        return np.array(st[4])
+
+    def tcp_velocity(self) -> np.ndarray:
+        """tcp linear velocity ``(vx, vy, vz)``, m/s, world."""
+        st = pb.getLinkState(self.robot.body, self._tcp_link, computeLinkVelocity=1,
+                             computeForwardKinematics=1, physicsClientId=self.client)
+        return np.array(st[6])
+
+    def contact_state(self) -> ContactState:
+        """The exact contact at the current tcp position and velocity."""
+        p = self.tcp_position()
+        v = self.tcp_velocity() if self.contact_model.uses_velocity else np.zeros(3)
+        return self.contact_model.evaluate(p[:2], v[:2])
+
+    def true_force(self) -> np.ndarray:
+        """True contact force ``(fx, fy)`` on the tool at the current state, N."""
+        return self.contact_state().force
+
+    def applied_force(self) -> np.ndarray:
+        """Contact force applied during the last physics sub-step, ``(fx, fy)``, N."""
+        return self.contact.last_force()
+
+    def edge(self) -> EdgeQuery:
+        """Exact edge geometry at the tcp: distance, closest point, normal, tangent, s."""
+        return self.workpiece.query(self.tcp_position()[:2])
+
+    def penetration(self) -> float:
+        """``r - distance(roller centre, edge)``, m: > 0 in contact, < 0 is the gap."""
+        return self.roller_radius - float(self.edge().distance)
+
+    def preview_reading(
+        self, normal: Sequence[float], tangent: Sequence[float], spacing: float, n_points: int
+    ) -> PreviewReading:
+        """Full preview measurement from the current tcp (see :class:`PreviewSensor`)."""
+        return self.preview_sensor.measure(
+            self.tcp_position()[:2], normal, tangent, spacing, n_points
+        )
+
+    def preview(
+        self, normal: Sequence[float], tangent: Sequence[float], spacing: float, n_points: int
+    ) -> np.ndarray:
+        """Preview offsets of the edge ahead, m, shape ``(n_points,)``.
+
+        Parameters
+        ----------
+        normal, tangent : sequence of float
+            Current unit normal (edge → tool) and tangent (travel direction), e.g. from the
+            measured force.
+        spacing : float
+            Look-ahead spacing ``v T``, m.
+        n_points : int
+            Preview length ``Np``.
+        """
+        return self.preview_reading(normal, tangent, spacing, n_points).offsets
+
+    def exact_preview(
+        self, normal: Sequence[float], tangent: Sequence[float], spacing: float, n_points: int
+    ) -> PreviewReading:
+        """The preview measurement from the exact edge geometry (no noise)."""
+        return exact_preview(self.workpiece, self.tcp_position()[:2], normal, tangent, spacing,
+                             n_points, self.preview_sensor.half_length)
+
+    # ----------------------------------------------------------------- picture
+    def render(
+        self,
+        path: str | Path,
+        width: int = 800,
+        height: int = 600,
+        target: Sequence[float] | None = None,
+        distance: float = 1.6,
+        yaw: float = 60.0,
+        pitch: float = -25.0,
+    ) -> Path:
+        """Render the scene offscreen (``ER_TINY_RENDERER``) to a PNG file.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            Output PNG file (parent directories are created).
+        width, height : int
+            Image size, pixels.
+        target : sequence of float, optional
+            Camera target, m (default between the robot base and the tcp).
+        distance, yaw, pitch : float
+            Camera distance (m) and orientation (degrees), as in
+            ``computeViewMatrixFromYawPitchRoll``.
+
+        Returns
+        -------
+        pathlib.Path
+        """
+        from matplotlib import image as mpimg
+
+        if not (16 <= width <= 4096 and 16 <= height <= 4096):
+            raise CosimError(f"render size {width}x{height} out of range (16..4096)")
+        cid = self.client
+        if target is None:
+            tcp = self.tcp_position()
+            target = (0.5 * tcp[0], 0.5 * tcp[1], 0.4)
+        view = pb.computeViewMatrixFromYawPitchRoll(
+            list(target), distance, yaw, pitch, 0.0, 2, physicsClientId=cid
+        )
+        proj = pb.computeProjectionMatrixFOV(50.0, width / height, 0.02, 10.0,
+                                             physicsClientId=cid)
+        img = pb.getCameraImage(width, height, view, proj, renderer=pb.ER_TINY_RENDERER,
+                                physicsClientId=cid)
+        rgba = np.asarray(img[2], dtype=np.uint8).reshape(height, width, 4)
+        out = Path(path)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        mpimg.imsave(out, rgba[..., :3])
+        return out
