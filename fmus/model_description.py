@@ -491,6 +491,10 @@ def render_config_h(spec: FmuSpec) -> str:
     else:
         assert isinstance(d, LinearDesign)
         lines += [f"#define N_D_NUM {len(d.D_num)}", f"#define N_D_DEN {len(d.D_den)}"]
+    for v in spec.variables:
+        if v.causality == "parameter" and not v.shape:
+            assert v.start is not None
+            lines.append(f"#define START_{v.name.upper()} {_num(v.start[0])}")
     lines.append("")
     for v in spec.variables:
         lines.append(f"#define OFF_{v.name.upper()} {v.offset}  /* {v.name}: {v.size} x {v.unit} */")
