@@ -52,6 +52,7 @@ class RunConfig:
     contact_threshold: float = 1.0
     force_limit: float = 60.0
     lost_contact_time: float = 0.1
+    stop_outside_band: bool = False
     T: float = PAPER_T
     physics_dt: float = 0.001
     extra: dict[str, Any] = field(default_factory=dict)

@@ -32,7 +32,7 @@ import numpy as np
 
 from controllers.errors import CosimError
 from controllers.presets import DesignPair
-from cosim.config import RunConfig
+from cosim.config import BAND, RunConfig
 from cosim.fmu_slave import ControllerSlave
 from cosim.metrics import FollowMetrics
 from cosim.preview import previewed_force_errors
@@ -126,7 +126,9 @@ def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: Controlle
             elif fmag > config.force_limit:
                 end_reason = f"force limit exceeded ({fmag:.1f} N > {config.force_limit:g} N)"
         if phase == FOLLOW and not end_reason:
-            if s_now >= s_stop:
+            if config.stop_outside_band and not (BAND[0] <= ftrue_mag <= BAND[1]):
+                end_reason = f"force left the band ({ftrue_mag:.2f} N)"
+            elif s_now >= s_stop:
                 end_reason, completed = "end of contour", True
             elif follow_limit is not None and k_phase >= follow_limit:
                 end_reason, completed = "duration reached", True
@@ -156,7 +158,7 @@ def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: Controlle
 
         # ---- record
         err_n = math.atan2(n_true[0] * n_hat[1] - n_true[1] * n_hat[0], float(n_true @ n_hat))
-        if phase == FOLLOW and not end_reason:
+        if phase == FOLLOW and (not end_reason or end_reason.startswith("force left")):
             metrics.add(ftrue_mag, e, dist - track_ref, s_now)
         if write is not None:
             write(_fmt_row([

@@ -9,8 +9,8 @@ controller × any Np, rho or noise asked for) the search
    until it is narrower than ``resolution`` (every round runs one midpoint per open case, all
    cases in parallel).
 
-A run *passes* when it follows the whole contour and the true contact force never leaves the
-band. The result per case is the highest passing speed found, with the resolution stated (the
+A run *passes* when it follows the whole contour and the true contact force never leaves
+the band (sweep runs stop at the first sample outside it). The result per case is the highest passing speed found, with the resolution stated (the
 true limit lies in ``[max_speed, max_speed + resolution)``). Runs execute on a local process
 pool by default or on a Dask cluster (``scheduler`` address). Every finished run's summary is
 kept in ``cache_dir`` under a hash of its configuration, so an interrupted sweep resumes
@@ -217,7 +217,7 @@ def _run_round(pool: _Pool, jobs: list[tuple[SweepResult, float]], cache: Path |
     bar.total += len(jobs)
     bar.refresh()
     for r, v in jobs:
-        cfg = r.case.base.with_(speed=v * 1e-3)
+        cfg = r.case.base.with_(speed=v * 1e-3, stop_outside_band=True)
         key = config_key(cfg)
         path = cache / f"{key}.json" if cache is not None else None
         if path is not None and path.is_file():
