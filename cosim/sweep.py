@@ -10,8 +10,9 @@ controller × any Np, rho or noise asked for) the search
    cases in parallel).
 
 A run *passes* when it follows the whole contour and the true contact force never leaves
-the band (sweep runs stop at the first sample outside it). The result per case is the highest passing speed found, with the resolution stated (the
-true limit lies in ``[max_speed, max_speed + resolution)``). Runs execute on a local process
+the band (sweep runs stop at the first sample outside it). The result per case is the highest
+passing speed found, with the resolution stated (the true limit lies in
+``[max_speed, max_speed + resolution)``). Runs execute on a local process
 pool by default or on a Dask cluster (``scheduler`` address). Every finished run's summary is
 kept in ``cache_dir`` under a hash of its configuration, so an interrupted sweep resumes
 without redoing them.
