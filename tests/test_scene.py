@@ -212,3 +212,22 @@ def test_bad_use_and_bad_input(tmp_path: Path) -> None:
     bad.write_text("x_mm,y_mm\n0,0\n10,oops\n")
     with pytest.raises(CosimError, match=r"bad.csv, line 3: not a number"):
         Scene(bad)
+
+
+def test_scene_check_command(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from cosim.cli import main
+
+    rc = main(["scene-check", "--json", "--quick", "--no-sysid", "--contour", "step"])
+    report = json.loads(capsys.readouterr().out)
+    assert rc == 0 and report["ok"]
+    assert set(report["checks"]) == {"stiffness", "offset_path", "press_convergence", "fk_ik"}
+    st = report["stiffness"]["step"]
+    assert st["stiffness_N_per_m"] == pytest.approx(KT_PAPER, rel=0.01)
+    assert report["offset_path"]["step"]["force_rel_dev_max"] < 0.01
+    assert report["press_convergence"]["rel_change"] < 0.01
+    assert report["fk_ik"]["fk_pos_err_max_m"] < 1e-5
+    rc = main(["scene-check", "--no-sysid", "--contour", "zigzag"])
+    assert rc == 2
+    assert "unknown contour 'zigzag'" in capsys.readouterr().err
