@@ -48,6 +48,7 @@ class RunConfig:
     approach_gap: float = 0.003
     settle_time: float = 1.0
     start_s: float = 0.02
+    stop_s: float | None = None
     end_margin: float = 0.02
     contact_threshold: float = 1.0
     force_limit: float = 60.0
@@ -76,6 +77,10 @@ class RunConfig:
                 raise CosimError(f"{name} must be finite and >= 0, got {v!r}")
         if self.duration is not None:
             _finite_positive("duration", self.duration, "s")
+        if self.stop_s is not None:
+            _finite_positive("stop_s", self.stop_s, "m")
+            if self.stop_s <= self.start_s:
+                raise CosimError(f"stop_s = {self.stop_s} m must lie beyond start_s = {self.start_s} m")
         if isinstance(self.Np, bool) or not isinstance(self.Np, int) or self.Np < 0:
             raise CosimError(f"Np must be an integer >= 0, got {self.Np!r}")
         if self.fmi_version not in (2, 3):

@@ -74,6 +74,11 @@ def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: Controlle
                          f"use --np {slave.Np} or export an FMU for Np = {Np}")
     uses_preview = slave.Np > 0
     s_stop = wp.landmarks.get("end", wp.length) - config.end_margin
+    if config.stop_s is not None:
+        s_stop = min(s_stop, config.stop_s)
+    if config.start_s >= s_stop:
+        raise CosimError(f"the contour is too short: following would start at s = {config.start_s} m "
+                         f"and stop at s = {s_stop:.4f} m")
     s0 = config.start_s
     p0 = wp.point_at(s0)
     n0 = wp.normal_at(s0)

@@ -170,7 +170,9 @@ def sweep(cases: Sequence[SweepCase], *, lo: float = 5.0, hi: float = 150.0, ste
                 if b - a <= resolution + 1e-9:
                     del brackets[i]
                     continue
-                jobs.append((results[i], round(0.5 * (a + b), 6)))
+                # midpoints on the resolution grid, so the final bracket is one resolution wide
+                mid = a + max(1, round((b - a) / resolution / 2)) * resolution
+                jobs.append((results[i], round(min(mid, b - resolution), 6)))
             if not jobs:
                 break
             _run_round(pool, jobs, cache, bar, task)

@@ -1,0 +1,38 @@
+"""``cosim reproduce``: the paper's experiments (section 4) into data/."""
+
+from __future__ import annotations
+
+import argparse
+
+import pandas as pd
+
+
+def add_parser(sub: argparse._SubParsersAction, name: str) -> None:
+    """Register ``cosim reproduce``."""
+    p = sub.add_parser(name, help="reproduce the paper's experiments, sweeps, tables and figures",
+                       description="Run the three tasks of section 4 at 20 mm/s with both controllers, "
+                       "the maximum-speed sweeps, and write tables and figures.")
+    p.add_argument("--out-dir", default="data", help="output folder (default data)")
+    p.add_argument("--quick", action="store_true", help="short runs and a coarse sweep (for tests)")
+    p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address")
+    p.add_argument("--world", choices=("bullet", "model"), default="bullet",
+                   help="bullet: the pybullet PUMA 560 (default); model: the design model")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run and print the summary."""
+    from cosim.config import RunConfig
+    from cosim.reproduce import reproduce
+
+    summary = reproduce(args.out_dir, quick=args.quick, workers=args.workers, scheduler=args.scheduler,
+                        base=RunConfig(world=args.world), progress=not args.no_progress)
+    cols = ["contour", "controller", "rms_force_error_20mm_s_N", "peak_force_error_20mm_s_N",
+            "max_speed_mm_s", "paper_max_speed_low_mm_s", "paper_max_speed_high_mm_s"]
+    with pd.option_context("display.width", 200, "display.max_columns", 20, "display.precision", 3):
+        print(summary[cols].to_string(index=False))
+    print(f"wrote {args.out_dir}/summary.csv, sweep.csv, runs/, fig6_straight.png, fig7_step.png, "
+          "fig8_curved.png, fig_speeds.png, scene.png")
+    return 0
