@@ -268,6 +268,47 @@ class Workpiece:
             start_n[i] = self._vertex_pseudo[i - 1] if i > 0 else -_rot90(p.start_tangent())
             end_n[i] = self._vertex_pseudo[i] if i < n - 1 else -_rot90(p.end_tangent())
         self._start_n, self._end_n = start_n, end_n
+        # plain-float tables for the one-point fast path of query()
+        rows: list[tuple] = []
+        for i, p in enumerate(pieces):
+            sn, en = tuple(map(float, start_n[i])), tuple(map(float, end_n[i]))
+            if isinstance(p, _Segment):
+                u = p.direction
+                lo = -math.inf if i == 0 else 0.0
+                hi = math.inf if i == n - 1 else p.length
+                rows.append(
+                    (
+                        0,
+                        float(p.a[0]),
+                        float(p.a[1]),
+                        float(u[0]),
+                        float(u[1]),
+                        lo,
+                        hi,
+                        float(self._s0[i]),
+                        sn,
+                        en,
+                    )
+                )
+            else:
+                pa, pb = p.a, p.b
+                rows.append(
+                    (
+                        1,
+                        float(p.center[0]),
+                        float(p.center[1]),
+                        p.radius,
+                        p.phi0,
+                        p.sigma,
+                        abs(p.dphi),
+                        float(self._s0[i]),
+                        sn,
+                        en,
+                        (float(pa[0]), float(pa[1])),
+                        (float(pb[0]), float(pb[1])),
+                    )
+                )
+        self._rows = rows
 
     # ------------------------------------------------------------------ queries
     @property
@@ -359,6 +400,8 @@ class Workpiece:
         """
         p = np.asarray(points, dtype=float)
         single = p.ndim == 1
+        if single and len(self._rows) <= 32:
+            return self._query_one(float(p[0]), float(p[1]))
         p = np.atleast_2d(p)
         dist, s, c, nrm = self._pieces_closest(p)
         best = np.argmin(dist, axis=1)
@@ -376,6 +419,42 @@ class Workpiece:
         if single:
             return EdgeQuery(*(float(v[0]) if v.ndim == 1 else v[0] for v in vars(out).values()))
         return out
+
+    def _query_one(self, x: float, y: float) -> EdgeQuery:
+        """:meth:`query` for one point in plain floats (same rules as the vectorised path)."""
+        best = None
+        for row in self._rows:
+            if row[0] == 0:
+                _, ax, ay, ux, uy, lo, hi, s0, sn, en = row
+                t = (x - ax) * ux + (y - ay) * uy
+                tc = min(max(t, lo), hi)
+                cx, cy = ax + tc * ux, ay + tc * uy
+                nn = sn if t < lo else en if t > hi else (uy, -ux)
+                sc = s0 + tc
+            else:
+                _, ox, oy, rad, phi0, sigma, sweep, s0, sn, en, pa, pb = row
+                phi = math.atan2(y - oy, x - ox)
+                delta = (sigma * (phi - phi0)) % _TWO_PI
+                if delta <= sweep:
+                    cx, cy = ox + rad * math.cos(phi), oy + rad * math.sin(phi)
+                    nn = (sigma * (cx - ox) / rad, sigma * (cy - oy) / rad)
+                    sc = s0 + rad * delta
+                elif math.hypot(x - pa[0], y - pa[1]) > math.hypot(x - pb[0], y - pb[1]):
+                    cx, cy, nn, sc = pb[0], pb[1], en, s0 + rad * sweep
+                else:
+                    cx, cy, nn, sc = pa[0], pa[1], sn, s0
+            d = math.hypot(x - cx, y - cy)
+            if best is None or d < best[0]:
+                best = (d, cx, cy, nn, sc)
+        d, cx, cy, nn, sc = best
+        sd = d if (x - cx) * nn[0] + (y - cy) * nn[1] >= 0.0 else -d
+        if abs(sd) > 1e-12:
+            nx, ny = (x - cx) / sd, (y - cy) / sd
+        else:
+            nx, ny = nn
+        norm = math.hypot(nx, ny)
+        nx, ny = nx / norm, ny / norm
+        return EdgeQuery(sd, np.array([cx, cy]), np.array([nx, ny]), np.array([-ny, nx]), sc)
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Signed distance to the edge (positive on the free side), m. See :meth:`query`."""
@@ -473,9 +552,7 @@ class Workpiece:
         trim = np.zeros(max(n - 1, 0))  # parallel length cut on each side of a junction
         if trim_concave:
             for j in range(n - 1):
-                both = isinstance(self.pieces[j], _Segment) and isinstance(
-                    self.pieces[j + 1], _Segment
-                )
+                both = isinstance(self.pieces[j], _Segment) and isinstance(self.pieces[j + 1], _Segment)
                 if both and self._turns[j] < -1e-12:
                     trim[j] = offset * math.tan(-self._turns[j] / 2.0)
         for i in range(n):

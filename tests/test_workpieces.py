@@ -242,3 +242,20 @@ def test_body_rays_match_exact_edge(name: str) -> None:
         assert_allclose(wp.ray_intersect(start, -n, 0.04), 0.02, atol=1e-12)
     finally:
         pb.disconnect(physicsClientId=cid)
+
+
+@pytest.mark.parametrize("name", list(BUILTIN_CONTOURS))
+def test_one_point_fast_path_equals_vectorised(name: str) -> None:
+    wp = builtin(name)
+    rng = np.random.default_rng(4)
+    pts = wp.point_at(rng.uniform(-0.05, wp.length + 0.05, 300)) + rng.normal(0, 0.02, (300, 2))
+    pts = np.vstack([pts, wp.junctions, wp.junctions + 1e-3])
+    many = wp.query(pts)
+    for k, p in enumerate(pts):
+        one = wp.query(p)
+        assert isinstance(one.distance, float) and isinstance(one.arc_length, float)
+        assert one.distance == pytest.approx(many.distance[k], abs=1e-14)
+        assert one.arc_length == pytest.approx(many.arc_length[k], abs=1e-14)
+        assert_allclose(one.closest, many.closest[k], atol=1e-14)
+        assert_allclose(one.normal, many.normal[k], atol=1e-12)
+        assert_allclose(one.tangent, many.tangent[k], atol=1e-12)
