@@ -90,7 +90,7 @@ def test_a_step_of_m_samples_holds_the_inputs(controller, version):
     T = design.T
     with open_slave(fmu(controller, "other", version)) as (f, md, vrs):
         s = _Slave(f, version)
-        ins, _, outs, _ = _io_refs(md, vrs, version, controller)
+        ins, _, _, _ = _io_refs(md, vrs, version, controller)
         t, k = 0.0, 0
         rng = np.random.default_rng(5)
         for m in (1, 3, 1, 7, 2):
