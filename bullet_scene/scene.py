@@ -413,7 +413,7 @@ class Scene:
         cid = self.client
         if target is None:
             tcp = self.tcp_position()
-            target = (0.5 * tcp[0], 0.5 * tcp[1], 0.4)
+            target = (0.6 * tcp[0], 0.6 * tcp[1], 0.35)
         view = pb.computeViewMatrixFromYawPitchRoll(
             list(target), distance, yaw, pitch, 0.0, 2, physicsClientId=cid
         )
