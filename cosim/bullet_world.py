@@ -50,7 +50,7 @@ class BulletWorld:
 
     def preview(self, origin: np.ndarray, tangent: np.ndarray, normal: np.ndarray,
                 spacing: float, Np: int) -> np.ndarray:
-        return self.scene.preview_reading(normal, tangent, spacing, Np).hits[1:]
+        return self.scene.preview_reading(normal, tangent, spacing, Np).hits
 
     def close(self) -> None:
         self.scene.close()

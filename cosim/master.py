@@ -142,9 +142,10 @@ def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: Controlle
         v_t = config.speed if phase == FOLLOW else 0.0
         spacing = v_t * T
         if Np:
-            contact = tcp - (r - min(fmag / Kt, r)) * n_hat
             edge = world.preview(tcp, t_hat, n_hat, spacing, Np)
-            preview = previewed_force_errors(tcp, t_hat, n_hat, spacing, edge, contact, r, Kt).tolist()
+            # the edge under the tool: the sensor's first ray, else from the force (r - f/Kt deep)
+            contact = edge[0] if np.all(np.isfinite(edge[0])) else tcp - (r - min(fmag / Kt, r)) * n_hat
+            preview = previewed_force_errors(tcp, t_hat, n_hat, spacing, edge[1:], contact, r, Kt).tolist()
         else:
             preview = zeros
         if phase == APPROACH:

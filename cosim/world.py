@@ -47,8 +47,9 @@ class World(Protocol):
 
     def preview(self, origin: np.ndarray, tangent: np.ndarray, normal: np.ndarray,
                 spacing: float, Np: int) -> np.ndarray:
-        """Edge points (Np, 2) seen by the preview sensor at ``i * spacing`` ahead along ``tangent``,
-        looking along ``-normal``, i = 1..Np, m; NaN rows where the sensor sees no edge."""
+        """Edge points (Np + 1, 2) seen by the preview sensor at ``i * spacing`` ahead along
+        ``tangent``, looking along ``-normal``, i = 0..Np (row 0: under the tool), m; NaN rows
+        where the sensor sees no edge."""
 
     def close(self) -> None:
         """Release the world's resources."""
@@ -59,10 +60,10 @@ def ray_edge_points(wp: Workpiece, origin: np.ndarray, tangent: np.ndarray, norm
     """Exact preview measurement: the edge points seen by rays ahead of the tool.
 
     Rays are cast along ``-normal`` (towards the workpiece) from
-    ``origin + i * spacing * tangent + standoff * normal``, i = 1..Np; the result holds the
-    points where they first cross the edge (m), NaN rows where a ray misses.
+    ``origin + i * spacing * tangent + standoff * normal``, i = 0..Np; the result (Np + 1, 2)
+    holds the points where they first cross the edge (m), NaN rows where a ray misses.
     """
-    i = np.arange(1, Np + 1)[:, None]
+    i = np.arange(0, Np + 1)[:, None]
     origins = origin[None, :] + i * spacing * tangent[None, :] + standoff * normal[None, :]
     lam = wp.ray_intersect(origins, np.broadcast_to(-normal, origins.shape), 4.0 * standoff)
     return origins - lam[:, None] * normal[None, :]
@@ -140,7 +141,7 @@ class ModelWorld:
                 spacing: float, Np: int) -> np.ndarray:
         pts = ray_edge_points(self.workpiece, origin, tangent, normal, spacing, Np)
         if self._preview_noise:
-            pts = pts + self._preview_noise * np.outer(self._rng.standard_normal(Np), normal)
+            pts = pts + self._preview_noise * np.outer(self._rng.standard_normal(Np + 1), normal)
         return pts
 
     def close(self) -> None:

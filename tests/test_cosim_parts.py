@@ -23,8 +23,7 @@ def _preview_on(contour: str, s_tool: float, spacing: float, Np: int, pen: float
     q = wp.query(c[None])
     n, t = q.normal[0], q.tangent[0]
     pts = ray_edge_points(wp, c, t, n, spacing, Np)
-    contact = c - (R - pen) * n
-    return wp, c, t, previewed_force_errors(c, t, n, spacing, pts, contact, R, KT)
+    return wp, c, t, previewed_force_errors(c, t, n, spacing, pts[1:], pts[0], R, KT)
 
 
 def test_straight_edge_previews_zero():
