@@ -235,8 +235,8 @@ static int exercise(void)
     in[0] = NAN;
     EXPECT(set(a, in_vr, nvr, in, N_IN) == ERR, "NaN input");
     EXPECT(get(a, &out_vr, 1, out, 1) == OK && isfinite(out[0]), "v_n after refused NaN");
-    const double va = out[0];
-    EXPECT(get(b, &out_vr, 1, out, 1) == OK && out[0] != va, "instances do not share inputs");
+    const VR fn_vr = OFF_F_N;
+    EXPECT(get(b, &fn_vr, 1, out, 1) == OK && out[0] == 0.0, "instances do not share inputs");
 
     /* time and step size */
     EXPECT(step(a, T, T) == ERR, "wrong communication point");
