@@ -23,8 +23,8 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -107,7 +107,7 @@ class _Pool:
                 raise CosimError("--scheduler needs the 'dist' extra: pip install 'contour-cosim[dist]'") \
                     from exc
             try:
-                self._client = Client(scheduler, timeout="10s")
+                self._client = Client(scheduler, timeout="5s")
             except OSError as exc:
                 raise CosimError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from exc
         elif workers > 1:
@@ -115,17 +115,21 @@ class _Pool:
 
             self._pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
 
-    def submit(self, fn: Callable[[dict], dict], arg: dict) -> Future | Any:
+    def map_unordered(self, fn: Callable[[dict], dict], args: list[dict]) -> Iterator[tuple[int, dict]]:
+        """Yield ``(index, fn(args[index]))`` as each task finishes."""
         if self._client is not None:
-            return self._client.submit(fn, arg, pure=False)
-        if self._pool is not None:
-            return self._pool.submit(fn, arg)
-        f: Future = Future()
-        try:
-            f.set_result(fn(arg))
-        except Exception as exc:  # a failed run is reported, not swallowed
-            f.set_exception(exc)
-        return f
+            from distributed import as_completed as dask_completed
+
+            futs = {self._client.submit(fn, a, pure=False): i for i, a in enumerate(args)}
+            for fut in dask_completed(futs):
+                yield futs[fut], fut.result()
+        elif self._pool is not None:
+            pfuts = {self._pool.submit(fn, a): i for i, a in enumerate(args)}
+            for fut in as_completed(pfuts):
+                yield pfuts[fut], fut.result()
+        else:
+            for i, a in enumerate(args):
+                yield i, fn(a)
 
     def close(self) -> None:
         if self._client is not None:
@@ -216,23 +220,23 @@ def _prebuild_fmus(cases: Iterable[SweepCase]) -> None:
 
 def _run_round(pool: _Pool, jobs: list[tuple[SweepResult, float]], cache: Path | None,
                bar: tqdm, task: Callable[[dict], dict]) -> None:
-    pending = []
+    """Run the jobs not in the cache; each finished run is cached as soon as it finishes."""
+    from cosim.runner import write_json_atomic
+
+    todo = []
     bar.total += len(jobs)
     bar.refresh()
     for r, v in jobs:
         cfg = r.case.base.with_(speed=v * 1e-3, stop_outside_band=True)
-        key = config_key(cfg)
-        path = cache / f"{key}.json" if cache is not None else None
+        path = cache / f"{config_key(cfg)}.json" if cache is not None else None
         if path is not None and path.is_file():
             r.runs[v] = json.loads(path.read_text())["summary"]
             bar.update(1)
-            continue
-        pending.append((r, v, cfg, path, pool.submit(task, cfg.to_dict())))
-    for r, v, cfg, path, fut in pending:
-        summary = fut.result()
+        else:
+            todo.append((r, v, cfg, path))
+    for i, summary in pool.map_unordered(task, [cfg.to_dict() for _, _, cfg, _ in todo]):
+        r, v, cfg, path = todo[i]
         r.runs[v] = summary
         if path is not None:
-            from cosim.runner import write_json_atomic
-
             write_json_atomic(path, {"config": cfg.to_dict(), "summary": summary})
         bar.update(1)
