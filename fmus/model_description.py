@@ -339,7 +339,7 @@ def _render_md2(spec: FmuSpec) -> str:
             generationTool=GENERATION_TOOL, variableNamingConvention="structured",
             numberOfEventIndicators="0") + ">",
         "  <CoSimulation" + _attrs(
-            modelIdentifier=mi, canHandleVariableCommunicationStepSize="true",
+            modelIdentifier=mi, canHandleVariableCommunicationStepSize="false",
             canGetAndSetFMUstate="true", canSerializeFMUstate="true",
             canNotUseMemoryManagementFunctions="true") + ">",
         "    <SourceFiles>",
@@ -387,8 +387,9 @@ def _render_md3(spec: FmuSpec) -> str:
             description=_description(spec), generationTool=GENERATION_TOOL,
             variableNamingConvention="flat") + ">",
         "  <CoSimulation" + _attrs(
-            modelIdentifier=mi, canHandleVariableCommunicationStepSize="true",
-            canGetAndSetFMUState="true", canSerializeFMUState="true", hasEventMode="false",
+            modelIdentifier=mi, canHandleVariableCommunicationStepSize="false",
+            fixedInternalStepSize=_num(spec.design.T), canGetAndSetFMUState="true",
+            canSerializeFMUState="true", hasEventMode="false",
             providesIntermediateUpdate="false") + "/>",
     ]
     lines += _common_head(spec)

@@ -92,6 +92,10 @@ def test_fmu_structure_names_units_and_dependencies(controller, which, version):
         assert float(names["Phi[1,1]"].start) == design.Phi[0][0]
         assert float(names[f"Kpr[{design.Np}]"].start) == design.Kpr[-1]
     assert float(names["T"].start) == design.T
+    assert float(md.defaultExperiment.stepSize) == design.T
+    with zipfile.ZipFile(path) as zf:
+        carried = type(design).from_json(zf.read("resources/design.json").decode())
+    assert carried == design and carried.digest == design.digest
 
 
 @pytest.mark.parametrize(("controller", "which", "version"), CASES)
