@@ -477,10 +477,19 @@ static Status do_step(Instance *inst, double t, double h, const char *fn)
 
 #define STATE_MAGIC "CTLSTAT1"
 
+/* magic and token lead the struct, so a state of another FMU (of another size) is recognised
+ * before any of its ModelData is read */
 typedef struct {
     char magic[8];
+    char token[sizeof(INSTANTIATION_TOKEN)];
     ModelData m;
 } SavedState;
+
+static int own_state(const SavedState *s)
+{
+    return s != NULL && memcmp(s->magic, STATE_MAGIC, 8) == 0 &&
+           memcmp(s->token, INSTANTIATION_TOKEN, sizeof(INSTANTIATION_TOKEN)) == 0;
+}
 
 static size_t token_length(void) { return sizeof(INSTANTIATION_TOKEN) - 1; }
 static size_t serialized_size(void) { return 8 + token_length() + sizeof(ModelData); }
@@ -499,11 +508,12 @@ static Status get_state(Instance *inst, void **state, const char *fn)
             LOG_ERROR(inst, "%s: out of memory", fn);
             return ST_ERROR;
         }
-    } else if (memcmp(s->magic, STATE_MAGIC, 8) != 0) {
+    } else if (!own_state(s)) {
         LOG_ERROR(inst, "%s: the state to overwrite was not created by this FMU", fn);
         return ST_ERROR;
     }
     memcpy(s->magic, STATE_MAGIC, 8);
+    memcpy(s->token, INSTANTIATION_TOKEN, sizeof(INSTANTIATION_TOKEN));
     s->m = inst->m;
     *state = s;
     return ST_OK;
@@ -525,7 +535,7 @@ static Status set_state(Instance *inst, const void *state, const char *fn)
 {
     CHECK(inst, M_ANY, fn);
     const SavedState *s = (const SavedState *)state;
-    if (!s || memcmp(s->magic, STATE_MAGIC, 8) != 0) {
+    if (!own_state(s)) {
         LOG_ERROR(inst, "%s: the state was not created by this FMU", fn);
         return ST_ERROR;
     }
@@ -561,7 +571,7 @@ static Status serialize_state(Instance *inst, const void *state, unsigned char *
 {
     CHECK(inst, M_ANY, fn);
     const SavedState *s = (const SavedState *)state;
-    if (!s || memcmp(s->magic, STATE_MAGIC, 8) != 0 || !out) {
+    if (!own_state(s) || !out) {
         LOG_ERROR(inst, "%s: invalid state or buffer", fn);
         return ST_ERROR;
     }
@@ -586,9 +596,14 @@ static Status deserialize_state(Instance *inst, const unsigned char *in, size_t 
     }
     SavedState tmp;
     memcpy(tmp.magic, STATE_MAGIC, 8);
+    memcpy(tmp.token, INSTANTIATION_TOKEN, sizeof(INSTANTIATION_TOKEN));
     memcpy(&tmp.m, in + 8 + token_length(), sizeof(ModelData));
     if (!model_data_sane(&tmp.m)) {
         LOG_ERROR(inst, "%s: the serialized state holds invalid values", fn);
+        return ST_ERROR;
+    }
+    if (*state && !own_state((const SavedState *)*state)) {
+        LOG_ERROR(inst, "%s: the state to overwrite was not created by this FMU", fn);
         return ST_ERROR;
     }
     SavedState *s = (SavedState *)(*state ? *state : calloc(1, sizeof(SavedState)));

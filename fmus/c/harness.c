@@ -265,6 +265,8 @@ static int exercise(void)
     const double before = out[0];
     EXPECT(step(a, 5.0 * T, T) == OK, "step 6");
     EXPECT(fmi2SetFMUstate(a, s2) == OK, "set state");
+    static char junk[64];
+    EXPECT(fmi2SetFMUstate(a, (fmi2FMUstate)junk) == ERR, "foreign state refused");
     EXPECT(get(a, &out_vr, 1, out, 1) == OK && out[0] == before, "state restored");
     fmi2FreeFMUstate(a, &s);
     fmi2FreeFMUstate(a, &s2);
@@ -282,6 +284,8 @@ static int exercise(void)
     const double before = out[0];
     EXPECT(step(a, 5.0 * T, T) == OK, "step 6");
     EXPECT(fmi3SetFMUState(a, s2) == OK, "set state");
+    static char junk[64];
+    EXPECT(fmi3SetFMUState(a, (fmi3FMUState)junk) == ERR, "foreign state refused");
     EXPECT(get(a, &out_vr, 1, out, 1) == OK && out[0] == before, "state restored");
     fmi3FreeFMUState(a, &s);
     fmi3FreeFMUState(a, &s2);
