@@ -4,8 +4,8 @@ Per sample k (t_k = t0 + k T, from the integer counter k):
 
 1. read the wrist force f(k) and derive the contact normal n = f/|f| and tangent t ⊥ n (Fig. 2);
 2. set the FMU inputs: the normal force f_n = |f| and the previewed force errors
-   p(k+i), i = 1..Np (eq. 3), from the preview sensor's edge points and the roller's
-   envelope (:mod:`cosim.preview`);
+   p(k+i), i = 1..Np (eq. 3), from the preview sensor's edge points (and those it measured
+   under the tool in the last samples) and the roller's envelope (:mod:`cosim.preview`);
 3. read the normal velocity command v_n (direct feedthrough);
 4. add the tangential velocity along t: v(k) = -v_n n + v_t t (v_n > 0 moves towards the workpiece);
 5. integrate v into the position set-point with the Tustin rule of eq. (1a):
@@ -35,7 +35,7 @@ from controllers.presets import DesignPair
 from cosim.config import BAND, RunConfig
 from cosim.fmu_slave import ControllerSlave
 from cosim.metrics import FollowMetrics
-from cosim.preview import previewed_force_errors
+from cosim.preview import PreviewEstimator
 from cosim.table import columns_for
 from cosim.world import World
 
@@ -89,6 +89,7 @@ def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: Controlle
     n_hat = n0.copy()
     track_ref = r - f_d / Kt
     metrics = FollowMetrics(f_d=f_d, T=T)
+    estimator = PreviewEstimator(r, Kt)
     phase = APPROACH
     k = 0
     k_phase = 0
@@ -142,10 +143,10 @@ def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: Controlle
         v_t = config.speed if phase == FOLLOW else 0.0
         spacing = v_t * T
         if Np:
-            edge = world.preview(tcp, t_hat, n_hat, spacing, Np)
-            # the edge under the tool: the sensor's first ray, else from the force (r - f/Kt deep)
-            contact = edge[0] if np.all(np.isfinite(edge[0])) else tcp - (r - min(fmag / Kt, r)) * n_hat
-            preview = previewed_force_errors(tcp, t_hat, n_hat, spacing, edge[1:], contact, r, Kt).tolist()
+            hits = world.preview(tcp, t_hat, n_hat, spacing, Np)
+            # when the ray under the tool sees no edge, the contact point from the force stands in
+            contact = tcp - (r - min(fmag / Kt, r)) * n_hat
+            preview = estimator.update(tcp, t_hat, spacing, hits, contact).tolist()
         else:
             preview = zeros
         if phase == APPROACH:

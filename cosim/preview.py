@@ -1,25 +1,34 @@
 """Previewed force errors (eq. 3) from the preview sensor's edge points, for a roller tool.
 
-The preview sensor measures the edge at ``Np`` points ahead along the current tangent. A
-roller of radius r does not touch the edge below its centre: it touches the closest edge
-point, which near a convex corner stays at the corner while the centre swings round it. The
-force error that the edge ahead *would cause* at sample k+i is therefore computed from the
-roller's envelope: the future centre ``c_i = tcp + i·spacing·t`` (the tool continuing along the
-current tangent), its gap ``g_i`` to the measured edge (a polyline through the current contact
-line and the measured edge points), and ``p(k+i) = Kt (g_0 - g_i)`` — zero on an aligned
-straight edge, positive where the edge ahead comes towards the tool (eq. 3 with our sign
-convention, see controllers.preview).
+The preview sensor measures the edge at the points ``i·spacing`` ahead along the current
+tangent (i = 0..Np, row 0 under the tool). A roller of radius r does not touch the edge below
+its centre: it touches the closest edge point, which near a convex corner stays at the corner
+while the centre swings round it. The force error that the edge ahead *would cause* at sample
+k+i is therefore computed from the roller's envelope:
+
+* the edge is the polyline through the points measured now and the points measured under the
+  tool in the last samples (the sensor has already travelled over the edge behind the tool;
+  :class:`PreviewEstimator` keeps that trail, as far back as the roller can reach);
+* the future centre ``c_i = tcp + i·spacing·t`` (the tool continuing along the current
+  tangent), its gap ``g_i`` to that polyline minus r, and ``p(k+i) = Kt (g_0 - g_i)``.
+
+This is zero on an aligned straight edge and positive where the edge ahead comes towards the
+tool (eq. 3 with our sign convention, see :mod:`controllers.preview`).
 """
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
-__all__ = ["distance_to_polyline", "previewed_force_errors"]
+__all__ = ["PreviewEstimator", "distance_to_polyline", "previewed_force_errors"]
 
 
 def distance_to_polyline(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
     """Distance of each of ``points`` (N, 2) to the polyline through ``poly`` (M, 2), m."""
+    if len(poly) == 1:
+        return np.linalg.norm(points - poly[0], axis=1)
     a, b = poly[:-1], poly[1:]
     ab = b - a
     L2 = np.einsum("ij,ij->i", ab, ab)
@@ -30,42 +39,77 @@ def distance_to_polyline(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum("nmj,nmj->nm", d, d)).min(axis=1)
 
 
-def previewed_force_errors(tcp: np.ndarray, t_hat: np.ndarray, n_hat: np.ndarray, spacing: float,
-                           edge_points: np.ndarray, contact_point: np.ndarray, radius: float,
-                           Kt: float) -> np.ndarray:
-    """``p(k+1) … p(k+Np)`` in N from the measured edge (see the module docstring).
+def previewed_force_errors(tcp: np.ndarray, t_hat: np.ndarray, spacing: float, Np: int,
+                           edge: np.ndarray, radius: float, Kt: float) -> np.ndarray:
+    """``p(k+1) … p(k+Np)`` in N from measured edge points (see the module docstring).
 
     Parameters
     ----------
-    tcp, t_hat, n_hat : ndarray (2,)
-        Roller centre now (m), unit tangent (travel direction) and unit normal (towards the tool).
+    tcp, t_hat : ndarray (2,)
+        Roller centre now (m) and unit tangent (travel direction).
     spacing : float
         Distance the tool travels per sample, m.
-    edge_points : ndarray (Np, 2)
-        Measured edge points ahead (m); rows of NaN where a ray missed (they are skipped).
-    contact_point : ndarray (2,)
-        The current contact point on the edge (m); the edge there is taken along ``t_hat``.
+    Np : int
+        Preview length.
+    edge : ndarray (M, 2)
+        Measured edge points around and ahead of the tool (m), finite rows only.
     radius : float
         Roller radius, m.
     Kt : float
         Contact stiffness, N/m.
     """
-    Np = edge_points.shape[0]
-    if Np == 0:
-        return np.zeros(0)
-    good = edge_points[np.all(np.isfinite(edge_points), axis=1)]
-    back = contact_point - 2.0 * radius * t_hat
-    pts = [back[None], contact_point[None], good]
-    last, prev = (good[-1], good[-2]) if len(good) >= 2 else (contact_point + t_hat, contact_point)
-    seg = last - prev
-    nrm = np.linalg.norm(seg)
-    direction = seg / nrm if nrm > 0 else t_hat
-    pts.append((last + 2.0 * radius * direction)[None])
-    poly = np.concatenate(pts)
-    # keep the polyline ordered along the tangent (rays ahead of the contact point only)
-    along = (poly - contact_point) @ t_hat
-    poly = poly[np.argsort(along, kind="stable")]
-    i = np.arange(Np + 1)[:, None]
-    centres = tcp[None, :] + i * spacing * t_hat[None, :]
+    if Np == 0 or len(edge) == 0:
+        return np.zeros(Np)
+    along = (edge - tcp) @ t_hat
+    order = np.argsort(along, kind="stable")
+    poly = edge[order]
+    # straight continuations beyond the measured ends, far enough for the roller to reach
+    ext = 2.0 * radius + Np * spacing
+    d0 = poly[1] - poly[0] if len(poly) > 1 else t_hat
+    d1 = poly[-1] - poly[-2] if len(poly) > 1 else t_hat
+    d0 = d0 / (np.linalg.norm(d0) or 1.0) if np.linalg.norm(d0) > 1e-12 else t_hat
+    d1 = d1 / (np.linalg.norm(d1) or 1.0) if np.linalg.norm(d1) > 1e-12 else t_hat
+    poly = np.vstack([poly[0] - ext * d0, poly, poly[-1] + ext * d1])
+    centres = tcp[None, :] + np.arange(Np + 1)[:, None] * spacing * t_hat[None, :]
     gap = distance_to_polyline(centres, poly) - radius
     return Kt * (gap[0] - gap[1:])
+
+
+class PreviewEstimator:
+    """Previewed force errors with the trail of edge points measured under the tool.
+
+    Parameters
+    ----------
+    radius : float
+        Roller radius, m: the trail is kept as far back as ``2 * radius``.
+    Kt : float
+        Contact stiffness, N/m.
+    max_trail : int
+        Most trail points kept (the oldest are dropped first).
+    """
+
+    def __init__(self, radius: float, Kt: float, max_trail: int = 400) -> None:
+        self.radius = radius
+        self.Kt = Kt
+        self._trail: deque[np.ndarray] = deque(maxlen=max_trail)
+
+    def reset(self) -> None:
+        """Forget the trail (a new run)."""
+        self._trail.clear()
+
+    def update(self, tcp: np.ndarray, t_hat: np.ndarray, spacing: float, hits: np.ndarray,
+               fallback_contact: np.ndarray) -> np.ndarray:
+        """Add this sample's measurement and return ``p(k+1) … p(k+Np)``, N.
+
+        ``hits`` (Np + 1, 2) are the sensor's edge points (NaN rows: no edge seen), row 0 under
+        the tool; ``fallback_contact`` stands in for row 0 when that ray saw nothing.
+        """
+        Np = hits.shape[0] - 1
+        under = hits[0] if np.all(np.isfinite(hits[0])) else fallback_contact
+        if not self._trail or np.linalg.norm(under - self._trail[-1]) > 1e-7:
+            self._trail.append(np.array(under, float))
+        trail = np.array(self._trail)
+        keep = (trail - tcp) @ t_hat >= -2.0 * self.radius
+        ahead = hits[1:][np.all(np.isfinite(hits[1:]), axis=1)]
+        edge = np.vstack([trail[keep], ahead]) if keep.any() else np.vstack([under[None], ahead])
+        return previewed_force_errors(tcp, t_hat, spacing, Np, edge, self.radius, self.Kt)

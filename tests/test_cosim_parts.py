@@ -23,7 +23,10 @@ def _preview_on(contour: str, s_tool: float, spacing: float, Np: int, pen: float
     q = wp.query(c[None])
     n, t = q.normal[0], q.tangent[0]
     pts = ray_edge_points(wp, c, t, n, spacing, Np)
-    return wp, c, t, previewed_force_errors(c, t, n, spacing, pts[1:], pts[0], R, KT)
+    # the edge behind the tool, as the sensor saw it in earlier samples
+    behind = np.array([wp.point_at(s_tool - d) for d in np.arange(0.0, 2 * R, 0.0005)])
+    edge = np.vstack([behind, pts])
+    return wp, c, t, previewed_force_errors(c, t, spacing, Np, edge, R, KT)
 
 
 def test_straight_edge_previews_zero():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -124,6 +125,8 @@ def _header_functions(version: int) -> set[str]:
 
 @pytest.mark.parametrize("version", [2, 3])
 def test_every_fmi_function_is_exported(version):
+    if shutil.which("nm") is None:
+        pytest.skip("nm (binutils) is not installed")
     drv = CDriver(fmu("preview", "paper", version))
     wanted = _header_functions(version)
     assert len(wanted) == (44 if version == 2 else 75)
@@ -143,6 +146,9 @@ def test_every_fmi_function_is_exported(version):
 def test_fmpy_compile_rebuilds_a_working_binary(version, tmp_path):
     """``fmpy compile`` (fmpy.build.build_platform_binary) from sources/ alone."""
     from fmpy.build import build_platform_binary
+
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake is not installed: fmpy compile needs it")
 
     design = designs()[("preview", "paper")]
     unzip = tmp_path / "fmu"
