@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ctypes
 import math
 import shutil
 import subprocess
@@ -258,3 +259,31 @@ def test_c_harness_runs_clean_under_valgrind(controller, version, tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "ERROR SUMMARY: 0 errors" in proc.stderr
     assert "failures 0" in proc.stdout
+
+
+def test_model_exchange_and_unsupported_functions_are_refused(drv, inst):
+    lib = drv.lib
+    drv.messages.clear()
+    if drv.version == 2:
+        lib.fmi2Instantiate.restype = ctypes.c_void_p
+        assert lib.fmi2Instantiate(b"me", 0, drv.token, None, ctypes.byref(drv._cb), 0, 0) is None
+        assert "co-simulation only" in drv.last_error()
+        calls = [lambda: lib.fmi2GetDerivatives(ctypes.c_void_p(inst), None, 0),
+                 lambda: lib.fmi2EnterEventMode(ctypes.c_void_p(inst)),
+                 lambda: lib.fmi2CancelStep(ctypes.c_void_p(inst)),
+                 lambda: lib.fmi2GetDirectionalDerivative(ctypes.c_void_p(inst), None, 0, None, 0,
+                                                          None, None)]
+    else:
+        lib.fmi3InstantiateModelExchange.restype = ctypes.c_void_p
+        assert lib.fmi3InstantiateModelExchange(b"me", drv.token, None, False, False, None,
+                                                drv._log) is None
+        assert "co-simulation only" in drv.last_error()
+        calls = [lambda: lib.fmi3EnterEventMode(ctypes.c_void_p(inst)),
+                 lambda: lib.fmi3EnterStepMode(ctypes.c_void_p(inst)),
+                 lambda: lib.fmi3UpdateDiscreteStates(ctypes.c_void_p(inst), None, None, None,
+                                                      None, None, None)]
+    for call in calls:
+        drv.messages.clear()
+        assert call() == ERROR
+        assert "not supported" in drv.last_error()
+    assert drv.step(inst, 0.0, drv.T) == OK  # the instance is unaffected
