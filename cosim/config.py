@@ -54,6 +54,7 @@ class RunConfig:
     force_limit: float = 60.0
     lost_contact_time: float = 0.1
     stop_outside_band: bool = False
+    normal_filter: float = 0.0
     T: float = PAPER_T
     physics_dt: float = 0.001
     extra: dict[str, Any] = field(default_factory=dict)
@@ -71,7 +72,7 @@ class RunConfig:
                            ("contact_threshold", "N"), ("lost_contact_time", "s")):
             _finite_positive(name, getattr(self, name), unit)
         for name in ("noise", "preview_noise", "friction", "settle_time", "start_s", "end_margin",
-                     "approach_gap"):
+                     "approach_gap", "normal_filter"):
             v = getattr(self, name)
             if not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
                 raise CosimError(f"{name} must be finite and >= 0, got {v!r}")

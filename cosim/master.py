@@ -2,7 +2,8 @@
 
 Per sample k (t_k = t0 + k T, from the integer counter k):
 
-1. read the wrist force f(k) and derive the contact normal n = f/|f| and tangent t ⊥ n (Fig. 2);
+1. read the wrist force f(k) and derive the contact normal n = f/|f| and tangent t ⊥ n (Fig. 2)
+   (optionally from the force low-passed with time constant ``normal_filter``; default: none);
 2. set the FMU inputs: the normal force f_n = |f| and the previewed force errors
    p(k+i), i = 1..Np (eq. 3), from the preview sensor's edge points (and those it measured
    under the tool in the last samples) and the roller's envelope (:mod:`cosim.preview`);
@@ -90,6 +91,8 @@ def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: Controlle
     track_ref = r - f_d / Kt
     metrics = FollowMetrics(f_d=f_d, T=T)
     estimator = PreviewEstimator(r, Kt)
+    alpha = T / (config.normal_filter + T)
+    f_filt: np.ndarray | None = None
     phase = APPROACH
     k = 0
     k_phase = 0
@@ -108,8 +111,11 @@ def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: Controlle
         f_true = world.true_force()
         tcp = world.tcp_xy()
         fmag = math.hypot(f[0], f[1])
-        if fmag > 0.5 * config.contact_threshold:
-            n_hat = f / fmag
+        # the normal from the force (Fig. 2), optionally from a low-passed force vector
+        f_dir = f if alpha >= 1.0 else (f_filt := f if f_filt is None else f_filt + alpha * (f - f_filt))
+        fdir_mag = math.hypot(f_dir[0], f_dir[1])
+        if fmag > 0.5 * config.contact_threshold and fdir_mag > 0.0:
+            n_hat = f_dir / fdir_mag
         t_hat = np.array([-n_hat[1], n_hat[0]])
         q = wp.query(tcp[None, :])
         s_now, dist = float(q.arc_length[0]), float(q.distance[0])

@@ -3,7 +3,8 @@
 Section 4 of the paper: (a) a straight edge, (b) a 30° step change, (c) a 40 mm radius curve,
 each at 20 mm/s with the preview and the linear controller, and the maximum tangential speed
 at which the force stays inside [9.5, 13.0] N. Everything is written to ``out_dir``:
-``runs/<task>-<controller>.csv`` (+ .json), ``sweep.csv``, ``summary.csv`` (each measured
+``runs/<task>-<controller>.csv`` (+ .json), ``sweep.csv``, ``sweep_normal_filter.csv`` (the
+same sweeps with the contact normal from a low-passed force), ``summary.csv`` (each measured
 figure beside the paper's), ``fig6_straight.png``, ``fig7_step.png``, ``fig8_curved.png``,
 ``fig_speeds.png`` and ``scene.png``.
 """
@@ -88,8 +89,15 @@ def reproduce(out_dir: str | Path = "data", *, quick: bool = False, workers: int
                     cache_dir=out / "sweep-cache", progress=progress)
     sweep_df = pd.DataFrame([r.row() for r in results])
     write_csv_atomic(sweep_df, out / "sweep.csv")
+    # sensitivity: the same sweeps with the contact normal taken from a low-passed force
+    nf_cases = [SweepCase(c.base.with_(normal_filter=NORMAL_FILTER)) for c in cases]
+    nf_results = sweep(nf_cases, lo=preset.lo, hi=preset.hi, step=preset.step,
+                       resolution=preset.resolution, workers=workers, scheduler=scheduler,
+                       cache_dir=out / "sweep-cache", progress=progress)
+    nf_df = pd.DataFrame([{**r.row(), "normal_filter_s": NORMAL_FILTER} for r in nf_results])
+    write_csv_atomic(nf_df, out / "sweep_normal_filter.csv")
     rows = []
-    for (task, ctrl), r in zip(jobs, results, strict=True):
+    for (task, ctrl), r, nf in zip(jobs, results, nf_results, strict=True):
         s = summaries[task, ctrl]
         lo_p, hi_p = PAPER_SPEEDS[task, ctrl]
         rows.append({
@@ -104,6 +112,7 @@ def reproduce(out_dir: str | Path = "data", *, quick: bool = False, workers: int
             "paper_max_speed_low_mm_s": lo_p,
             "paper_max_speed_high_mm_s": hi_p,
             "sim_over_paper": (r.max_speed_mm_s / hi_p) if r.max_speed_mm_s else None,
+            "max_speed_normal_filter_mm_s": nf.max_speed_mm_s,
         })
     summary = pd.DataFrame(rows)
     for task in TASKS:

@@ -19,6 +19,9 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
                    help=f"force-sensor noise std per axis, N (default {RunConfig.noise})")
     p.add_argument("--preview-noise", type=float, default=0.0, help="preview-sensor noise std, mm")
     p.add_argument("--friction", type=float, default=0.0, help="roller-edge friction coefficient")
+    p.add_argument("--normal-filter", type=float, default=0.0,
+                   help="time constant of a low-pass on the force used for the normal, s "
+                   "(default 0: n = f/|f| of each sample, as in the paper)")
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     p.add_argument("--fd", type=float, default=RunConfig.f_d,
                    help=f"desired force, N (default {RunConfig.f_d})")
@@ -36,7 +39,7 @@ def config_from_args(args: argparse.Namespace, **override: object) -> RunConfig:
         contour=args.contour, controller=args.controller, Np=args.Np, rho=args.rho,
         noise=args.noise, preview_noise=args.preview_noise * 1e-3, friction=args.friction,
         seed=args.seed, f_d=args.fd, plant=args.plant, fmi_version=args.fmi_version, fmu=args.fmu,
-        world=args.world,
+        world=args.world, normal_filter=args.normal_filter,
     )
     if getattr(args, "speed", None) is not None:
         kw["speed"] = args.speed * 1e-3
