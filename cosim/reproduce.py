@@ -24,7 +24,10 @@ from cosim.runner import execute
 from cosim.sweep import SweepCase, sweep
 from cosim.table_io import write_csv_atomic
 
-__all__ = ["PAPER_SPEEDS", "TASKS", "Preset", "reproduce"]
+__all__ = ["NORMAL_FILTER", "PAPER_SPEEDS", "TASKS", "Preset", "reproduce"]
+
+#: time constant of the force low-pass in the normal-estimate sensitivity sweep, s
+NORMAL_FILTER = 0.1
 
 #: the paper's maximum tolerable speeds, mm/s (low, high), section 4
 PAPER_SPEEDS: dict[tuple[str, str], tuple[float, float]] = {
