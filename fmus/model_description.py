@@ -356,7 +356,9 @@ def _render_md2(spec: FmuSpec) -> str:
         for e, ename in enumerate(v.element_names()):
             i += 1
             idx.append(i)
-            attrs = _attrs(name=ename, valueReference=v.offset + e, description=v.description,
+            desc = (f"previewed force error p(k+{e + 1}) (eqs. 3, 13)" if v.name == "preview"
+                    else v.description)
+            attrs = _attrs(name=ename, valueReference=v.offset + e, description=desc,
                            causality=v.causality, variability=v.variability,
                            initial="calculated" if v.causality == "output" else None)
             real = _attrs(unit=v.unit, start=_num(v.start[e]) if v.start is not None else None)
