@@ -11,11 +11,21 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-DOC = ROOT / "docs" / "using-the-fmu.md"
+HEADING = "## Using the FMU in other tools"
+
+
+def _section() -> str:
+    """The section, from docs/using-the-fmu.md or, once merged, from README.md."""
+    for path in (ROOT / "docs" / "using-the-fmu.md", ROOT / "README.md"):
+        if path.is_file() and HEADING in (text := path.read_text()):
+            body = text[text.index(HEADING):]
+            nxt = re.search(r"^## ", body[len(HEADING):], flags=re.M)
+            return body if nxt is None else body[: len(HEADING) + nxt.start()]
+    raise AssertionError(f"no '{HEADING}' section in docs/using-the-fmu.md or README.md")
 
 
 def _examples() -> dict[str, str]:
-    blocks = re.findall(r"```python\n(.*?)```", DOC.read_text(), flags=re.S)
+    blocks = re.findall(r"```python\n(.*?)```", _section(), flags=re.S)
     out = {}
     for b in blocks:
         m = re.match(r"# example: (\w+)\n", b)
@@ -25,8 +35,8 @@ def _examples() -> dict[str, str]:
 
 
 def test_doc_has_the_section_and_both_examples():
-    text = DOC.read_text()
-    assert text.startswith("## Using the FMU in other tools")
+    text = _section()
+    assert text.startswith(HEADING)
     assert set(_examples()) == {"fmpy", "libcosim"}
     for word in ("direct feedthrough", "m·T", "fixed", "`preview[1]`", "N/m", "m/s"):
         assert word in text
