@@ -152,6 +152,13 @@ def test_unknown_references_and_absurd_sizes_are_refused(drv, inst):
         assert drv.set_raw(inst, [drv.refs("f_n")[0][0]], [1.0, 2.0], 2) == ERROR
         assert drv.lib.fmi3SetFloat64(inst, None, 0, None, 0) == OK
         assert drv.lib.fmi3SetFloat64(inst, None, 3, None, 3) == ERROR
+    one = (ctypes.c_uint * 1)(1)
+    val = (ctypes.c_double * 1)(1.0)
+    if drv.version == 2:
+        assert drv.lib.fmi2SetReal(inst, one, 2**40, val) == ERROR
+    else:
+        assert drv.lib.fmi3GetFloat64(inst, one, 2**40, val, 2**40) == ERROR
+    assert "absurd" in drv.last_error()
     lib = drv.lib
     setter = lib.fmi2SetReal if drv.version == 2 else None
     if setter is not None:

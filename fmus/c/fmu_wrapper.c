@@ -302,8 +302,16 @@ static Status ensure_outputs(Instance *inst, const char *fn)
     return ST_OK;
 }
 
+/* more value references than this in one call are refused as absurd (a corrupted count) */
+#define MAX_REFS_PER_CALL (1u << 20)
+
 static int null_args(Instance *inst, const char *fn, size_t nvr, const void *vr, const void *values)
 {
+    if (nvr > MAX_REFS_PER_CALL) {
+        LOG_ERROR(inst, "%s: %zu value references in one call is absurd (at most %u)", fn, nvr,
+                  MAX_REFS_PER_CALL);
+        return 1;
+    }
     if (nvr > 0 && (vr == NULL || values == NULL)) {
         LOG_ERROR(inst, "%s: NULL value reference or value array with nvr = %zu", fn, nvr);
         return 1;
