@@ -263,6 +263,8 @@ static const char *value_refusal(size_t off, double v)
 /* validate one element about to be written; 0 if fine */
 static int check_slot_set(Instance *inst, const char *fn, size_t off, double v)
 {
+    /* fast path of every sample: a finite input while instantiated, initialising or stepping */
+    if (SLOT_KIND[off] == VK_INPUT && inst->m.mode <= MODE_STEP && isfinite(v)) return 0;
     const char *why = set_refusal(inst, SLOT_KIND[off]);
     if (why) {
         LOG_ERROR(inst, "%s: %s is %s: %s (state %s)", fn, SLOT_NAME[off],
@@ -280,7 +282,7 @@ static int check_slot_set(Instance *inst, const char *fn, size_t off, double v)
 static void note_set(ModelData *m, size_t off)
 {
     m->outputs_valid = 0;
-    if (SLOT_KIND[off] == VK_PARAMETER) {
+    if (SLOT_KIND[off] == VK_PARAMETER) { /* derived values and the clock depend on them */
         m->aux_valid = 0;
         if (off == OFF_T) current_time_update(m);
     }
