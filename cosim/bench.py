@@ -1,0 +1,609 @@
+"""``cosim bench``: what a co-simulation costs, and how much of it is the physics engine.
+
+Everything is measured side by side in one process (ratios, so that a noisy machine does not
+mislead), for a straight-edge run of ``duration`` s of following at the default settings:
+
+1. **physics floor** — the same scene and physics step, stepped for the same simulated time
+   with the same set-points replayed and nothing else. A recording run logs every call that
+   changes the pybullet state (``resetJointState``, ``setJointMotorControlArray``,
+   ``applyExternalForce``, ``stepSimulation``, ...) in its order; a fresh, identical scene
+   then replays exactly that log. The replay therefore contains the physics engine and the
+   joint targets and contact forces *as inputs* — but not their computation: the position
+   controller's shaping filter, Hermite path and IK, the penalty-contact geometry, the
+   sensing, the FMU, the master and the recording all count as overhead. The replay must end
+   in the same state as the recorded run (``replay_tcp_deviation_m``, 0 when exact).
+2. **full run** — ``run_loop`` with the pybullet world, the FMU through fmpy, the preview
+   sensor and the table written to a CSV file (setup excluded; ``setup_s`` reports it).
+3. **breakdown** — the full run again with a timer around each part, in µs per sample; the
+   master's own bookkeeping is the clean full run minus the timed parts.
+4. the FMU (``ControllerSlave``) against the same controller in Python/numpy
+   (:class:`fmus.reference.PreviewReference`), per sample;
+5. the master stepping only the controller FMU (a world without physics) against OSP
+   libcosim executing the same FMI 2 FMU for the same number of samples;
+6. a sweep of ``sweep_runs`` runs with 1 and with 2 workers (throughput ratio, warm pool);
+7. wall time against simulated duration and against Np, peak memory of a 60 s run.
+
+Wall-clock figures of this machine; nothing here is asserted by the tests except that the
+figures exist and are sane.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import gc
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cosim.config import RunConfig
+
+__all__ = ["BenchOptions", "bench", "format_table"]
+
+#: pybullet calls that change the simulation state: what the physics-floor replay repeats
+STATE_CALLS = (
+    "resetJointState", "resetJointStatesMultiDof", "resetBasePositionAndOrientation",
+    "resetBaseVelocity", "setJointMotorControl2", "setJointMotorControlArray",
+    "applyExternalForce", "applyExternalTorque", "changeDynamics", "setPhysicsEngineParameter",
+    "setGravity", "stepSimulation",
+)
+#: the parts of the breakdown, µs per sample
+PARTS = ("physics", "contact", "force_sensing", "preview_sensing", "inverse_kinematics", "fmu",
+         "recording", "master")
+
+
+@dataclass(frozen=True)
+class BenchOptions:
+    """What to measure, and how long.
+
+    ``duration`` is the following time of the main run (s of simulated time after the
+    approach and settling); ``quick`` shrinks everything for a smoke test.
+    """
+
+    duration: float = 10.0
+    repeats: int = 3
+    fmu_samples: int = 20_000
+    sweep_runs: int = 8
+    sweep_duration: float = 5.0
+    durations: tuple[float, ...] = (10.0, 20.0, 40.0)
+    nps: tuple[int, ...] = (5, 20, 50)
+    scaling_speed: float = 0.004
+    rss_durations: tuple[float, ...] = (15.0, 60.0)
+    include_sweep: bool = True
+    include_memory: bool = True
+
+    @classmethod
+    def quick_preset(cls) -> BenchOptions:
+        """Seconds instead of minutes: the same measurements, tiny sizes."""
+        return cls(duration=0.5, repeats=1, fmu_samples=500, sweep_runs=2, sweep_duration=0.2,
+                   durations=(0.3, 0.6), nps=(5, 8), rss_durations=(0.3, 0.6))
+
+
+# --------------------------------------------------------------------------- building blocks
+def _config(duration: float, **kw: Any) -> RunConfig:
+    return RunConfig(duration=duration, **kw)
+
+
+@contextlib.contextmanager
+def _built(config: RunConfig) -> Iterator[tuple[Any, Any, Any, float]]:
+    """``(pair, world, slave, setup_s)`` for a run, closed afterwards."""
+    from cosim.fmu_slave import ControllerSlave
+    from cosim.runner import design_for, fmu_for, make_world
+
+    t0 = time.perf_counter()
+    pair = design_for(config)
+    slave = ControllerSlave(fmu_for(config, pair))
+    world = make_world(config, pair.arm)
+    setup = time.perf_counter() - t0
+    try:
+        yield pair, world, slave, setup
+    finally:
+        world.close()
+        slave.terminate()
+
+
+def _timed_run(config: RunConfig, record: bool = True) -> tuple[float, int, float, Any]:
+    """Wall time of ``run_loop`` (s), samples, setup time (s), the final tcp."""
+    from cosim.master import run_loop
+    from cosim.table import AtomicCsvWriter, columns_for
+
+    with _built(config) as (pair, world, slave, setup), tempfile.TemporaryDirectory() as tmp:
+        writer = AtomicCsvWriter(Path(tmp) / "run.csv", columns_for(config.Np)) if record else None
+        gc.collect()
+        t0 = time.perf_counter()
+        result = run_loop(config, pair, world, slave, writer.write if writer else None)
+        wall = time.perf_counter() - t0
+        if writer is not None:
+            writer.abort()
+        return wall, result.samples, setup, np.array(world.tcp_xy(), float)
+
+
+class _CallLog:
+    """Log the state-changing pybullet calls of one client (patches the module while active)."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[str, tuple, dict]] = []
+        self.client: int | None = None
+        self._saved: dict[str, Callable] = {}
+
+    def __enter__(self) -> _CallLog:
+        import pybullet as pb
+
+        for name in STATE_CALLS:
+            fn = getattr(pb, name)
+            self._saved[name] = fn
+
+            def wrapper(*args: Any, _fn: Callable = fn, _name: str = name, **kw: Any) -> Any:
+                if self.client is not None and kw.get("physicsClientId", 0) == self.client:
+                    self.calls.append((_name, args, {k: v for k, v in kw.items()
+                                                     if k != "physicsClientId"}))
+                return _fn(*args, **kw)
+
+            setattr(pb, name, wrapper)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        import pybullet as pb
+
+        for name, fn in self._saved.items():
+            setattr(pb, name, fn)
+
+
+def _record_run(config: RunConfig) -> tuple[list, np.ndarray, int]:
+    """Run once with the call log on; the log of the run loop, the final tcp, samples."""
+    from cosim.master import run_loop
+
+    with _CallLog() as log, _built(config) as (pair, world, slave, _):
+        log.client = world.scene.client
+        result = run_loop(config, pair, world, slave, None)
+        log.client = None
+        return log.calls, np.array(world.tcp_xy(), float), result.samples
+
+
+def _replay(config: RunConfig, calls: list) -> tuple[float, float, np.ndarray]:
+    """Replay a call log in a fresh identical scene: (wall s, step-only wall s, final tcp)."""
+    import pybullet as pb
+
+    from cosim.runner import design_for, make_world
+
+    pair = design_for(config)
+    world = make_world(config, pair.arm)
+    try:
+        cid = world.scene.client
+        prepared = [(getattr(pb, name), args, {**kw, "physicsClientId": cid})
+                    for name, args, kw in calls]
+        gc.collect()
+        t0 = time.perf_counter()
+        for fn, args, kw in prepared:
+            fn(*args, **kw)
+        wall = time.perf_counter() - t0
+        tcp = np.array(world.tcp_xy(), float)
+        n_steps = sum(1 for name, _, _ in calls if name == "stepSimulation")
+        step = pb.stepSimulation
+        t0 = time.perf_counter()
+        for _ in range(n_steps):
+            step(physicsClientId=cid)
+        step_only = time.perf_counter() - t0
+        return wall, step_only, tcp
+    finally:
+        world.close()
+
+
+# --------------------------------------------------------------------------- 3: breakdown
+class _Timers:
+    def __init__(self) -> None:
+        self.t: dict[str, float] = dict.fromkeys(PARTS, 0.0)
+        self.perf = time.perf_counter
+
+    def wrap(self, part: str, fn: Callable) -> Callable:
+        perf = self.perf
+        t = self.t
+
+        def timed(*args: Any, **kw: Any) -> Any:
+            t0 = perf()
+            try:
+                return fn(*args, **kw)
+            finally:
+                t[part] += perf() - t0
+
+        return timed
+
+
+def _breakdown(config: RunConfig, clean_wall: float) -> tuple[dict[str, float], int]:
+    """µs per sample by part; ``master`` is the clean run's time minus the timed parts."""
+    import pybullet as pb
+
+    import cosim.master as master
+    from cosim.table import AtomicCsvWriter, columns_for
+
+    timers = _Timers()
+    saved_step = pb.stepSimulation
+    saved_fmt = master._fmt_row
+    saved_est = master.PreviewEstimator
+    pb.stepSimulation = timers.wrap("physics", saved_step)
+    master._fmt_row = timers.wrap("recording", saved_fmt)
+
+    class TimedEstimator(saved_est):  # type: ignore[misc, valid-type]
+        update = timers.wrap("preview_sensing", saved_est.update)
+
+    master.PreviewEstimator = TimedEstimator
+    try:
+        with _built(config) as (pair, world, slave, _), tempfile.TemporaryDirectory() as tmp:
+            scene = world.scene
+            ctrl = scene.controller
+            for name in ("substep", "set_setpoint", "prepare_sample"):
+                if hasattr(ctrl, name):
+                    setattr(ctrl, name, timers.wrap("inverse_kinematics", getattr(ctrl, name)))
+            scene.contact.apply = timers.wrap("contact", scene.contact.apply)
+            for name in ("measured_force", "true_force", "tcp_xy"):
+                setattr(world, name, timers.wrap("force_sensing", getattr(world, name)))
+            world.preview = timers.wrap("preview_sensing", world.preview)
+            for name in ("set_inputs", "outputs", "do_step", "start"):
+                setattr(slave, name, timers.wrap("fmu", getattr(slave, name)))
+            writer = AtomicCsvWriter(Path(tmp) / "run.csv", columns_for(config.Np))
+            write = timers.wrap("recording", writer.write)
+            result = master.run_loop(config, pair, world, slave, write)
+            writer.abort()
+    finally:
+        pb.stepSimulation = saved_step
+        master._fmt_row = saved_fmt
+        master.PreviewEstimator = saved_est
+    n = result.samples
+    out = {k: v / n * 1e6 for k, v in timers.t.items()}
+    timed = sum(v for k, v in out.items() if k != "master")
+    out["master"] = max(0.0, clean_wall / n * 1e6 - timed)
+    return {k: round(v, 2) for k, v in out.items()}, n
+
+
+# --------------------------------------------------------------------------- 4, 5: the FMU
+def _fmu_vs_python(samples: int) -> dict[str, float]:
+    from controllers.presets import design_pair
+    from cosim.fmu_slave import ControllerSlave
+    from fmus.export import cached_fmu
+    from fmus.reference import PreviewReference
+
+    design = design_pair().preview
+    T = design.T
+    rng = np.random.default_rng(0)
+    f_n = (11.25 + 0.3 * rng.standard_normal(samples)).tolist()
+    prev = (0.2 * rng.standard_normal((samples, design.Np))).tolist()
+    with ControllerSlave(cached_fmu(design, 2)) as slave:
+        slave.start(0.0)
+        set_inputs, outputs, do_step = slave.set_inputs, slave.outputs, slave.do_step
+        t0 = time.perf_counter()
+        for k in range(samples):
+            set_inputs(f_n[k], prev[k])
+            outputs()
+            do_step(k * T, T)
+        fmu = time.perf_counter() - t0
+    ref = PreviewReference(design)
+    t0 = time.perf_counter()
+    for k in range(samples):
+        ref.step(f_n[k], prev[k])
+    py = time.perf_counter() - t0
+    return {"fmu_us_per_sample": fmu / samples * 1e6,
+            "python_controller_us_per_sample": py / samples * 1e6}
+
+
+class _NullWorld:
+    """A world without physics for the master-only benchmark: constant contact, straight edge.
+
+    The force is f_d along the edge normal, the tcp stays put and the preview sensor sees the
+    straight edge (precomputed points), so the master's loop runs every phase with the FMU
+    and costs nothing else.
+    """
+
+    def __init__(self, config: RunConfig) -> None:
+        from bullet_scene.scene import DEFAULT_EDGE_ORIGIN, DEFAULT_EDGE_YAW
+        from bullet_scene.tool_geometry import ROLLER_RADIUS
+        from bullet_scene.workpieces import make_workpiece
+
+        self.T = config.T
+        self.workpiece = make_workpiece(config.contour).transformed(DEFAULT_EDGE_ORIGIN,
+                                                                    DEFAULT_EDGE_YAW)
+        self.roller_radius = ROLLER_RADIUS
+        s0 = config.start_s
+        n = self.workpiece.normal_at(s0)
+        self._tcp = self.workpiece.point_at(s0) + n * (self.roller_radius - config.f_d / config.Kt)
+        self._force = config.f_d * n
+        self._edge = self.workpiece.point_at(s0)
+        self._hits: np.ndarray | None = None
+
+    def reset(self, tcp_xy: np.ndarray) -> None:
+        pass
+
+    def set_setpoint(self, xy: np.ndarray) -> None:
+        pass
+
+    def advance_sample(self) -> None:
+        pass
+
+    def measured_force(self) -> np.ndarray:
+        return self._force
+
+    def true_force(self) -> np.ndarray:
+        return self._force
+
+    def tcp_xy(self) -> np.ndarray:
+        return self._tcp
+
+    def preview(self, origin: np.ndarray, tangent: np.ndarray, normal: np.ndarray,
+                spacing: float, Np: int) -> np.ndarray:
+        if self._hits is None or len(self._hits) != Np + 1:
+            i = np.arange(Np + 1)[:, None]
+            self._hits = self._edge[None, :] + i * spacing * tangent[None, :]
+        return self._hits
+
+    def close(self) -> None:
+        pass
+
+
+def _master_vs_libcosim(samples: int) -> dict[str, float]:
+    from controllers.presets import design_pair
+    from cosim.fmu_slave import ControllerSlave
+    from cosim.master import run_loop
+    from fmus.export import cached_fmu
+
+    pair = design_pair()
+    path = str(cached_fmu(pair.preview, 2))
+    T = pair.preview.T
+    # ours: the master's loop over a world without physics, the FMU through fmpy
+    config = RunConfig(duration=samples * T, settle_time=0.0, approach_gap=0.0)
+    world = _NullWorld(config)
+    with ControllerSlave(path) as slave:
+        t0 = time.perf_counter()
+        result = run_loop(config, pair, world, slave, None)
+        ours = (time.perf_counter() - t0) / result.samples
+        # the FMU calls alone, in the master's order
+        f = [11.25 + 1e-3 * (k % 7) for k in range(samples)]
+        prev = [0.0] * pair.preview.Np
+        slave.start(0.0)
+        t0 = time.perf_counter()
+        for k in range(samples):
+            slave.set_inputs(f[k], prev)
+            slave.outputs()
+            slave.do_step(k * T, T)
+        calls = (time.perf_counter() - t0) / samples
+    lib, lib_driven = _libcosim(path, T, samples)
+    return {"master_us_per_sample": ours * 1e6, "master_fmu_calls_us_per_sample": calls * 1e6,
+            "libcosim_us_per_sample": lib * 1e6,
+            "libcosim_driven_us_per_sample": lib_driven * 1e6,
+            "master_vs_libcosim_ratio": ours / lib}
+
+
+def _libcosim(path: str, T: float, samples: int) -> tuple[float, float]:
+    """libcosim's per-sample cost: ``step(n)`` natively, and driven sample by sample."""
+    from fmpy import read_model_description
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    log_output_level(CosimLogLevel.WARNING)
+    vr = {v.name: v.valueReference for v in read_model_description(path).modelVariables}
+    Np = sum(1 for n in vr if n.startswith("preview["))
+    inputs = [vr["f_n"]] + [vr[f"preview[{i}]"] for i in range(1, Np + 1)]
+
+    def execution() -> tuple[Any, int, Any, Any]:
+        ex = CosimExecution.from_step_size(step_size=round(T * 1e9))
+        slave = ex.add_local_slave(CosimLocalSlave(fmu_path=path, instance_name="controller"))
+        observer = CosimObserver.create_last_value()
+        ex.add_observer(observer)
+        override = CosimManipulator.create_override()
+        ex.add_manipulator(override)
+        ex.real_initial_value(slave, vr["f_n"], 11.25)
+        return ex, slave, observer, override
+
+    ex, *_ = execution()
+    ex.step(10)  # initialisation outside the timing
+    t0 = time.perf_counter()
+    ex.step(samples)
+    native = (time.perf_counter() - t0) / samples
+    ex, slave, observer, override = execution()
+    ex.step(10)
+    zeros = [0.0] * Np
+    out = [vr["v_n"]]
+    t0 = time.perf_counter()
+    for k in range(samples):
+        override.slave_real_values(slave, inputs, [11.25 + 1e-3 * (k % 7), *zeros])
+        ex.step(1)
+        observer.last_real_values(slave, out)
+    driven = (time.perf_counter() - t0) / samples
+    return native, driven
+
+
+# --------------------------------------------------------------------------- 6: sweep
+def _sweep_speedup(runs: int, duration: float) -> dict[str, float]:
+    from cosim.sweep import _Pool, run_summary
+
+    configs = [_config(duration, speed=round(0.010 + 0.002 * i, 6)).to_dict() for i in range(runs)]
+    out: dict[str, float] = {}
+    for workers in (1, 2):
+        pool = _Pool(workers, None)
+        try:
+            # warm the workers (interpreter, imports, FMU load) before timing the throughput
+            warm = [_config(0.05).to_dict() for _ in range(workers)]
+            for _ in pool.map_unordered(run_summary, warm):
+                pass
+            t0 = time.perf_counter()
+            for _ in pool.map_unordered(run_summary, configs):
+                pass
+            out[f"sweep_{workers}_worker_s"] = time.perf_counter() - t0
+        finally:
+            pool.close()
+    out["sweep_speedup_2_workers"] = out["sweep_1_worker_s"] / out["sweep_2_worker_s"]
+    out["sweep_runs"] = runs
+    out["cpu_count"] = os.cpu_count() or 0
+    return out
+
+
+# --------------------------------------------------------------------------- 7: scaling, memory
+def _peak_rss_mb(duration: float, speed: float) -> float:
+    """Peak resident memory (MB) of a fresh process running one ``duration`` s run with its table."""
+    code = (
+        "import resource, tempfile, os\n"
+        "from cosim.config import RunConfig\n"
+        "from cosim.runner import execute\n"
+        "with tempfile.TemporaryDirectory() as d:\n"
+        f"    execute(RunConfig(duration={duration!r}, speed={speed!r}), os.path.join(d, 'r.csv'))\n"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         cwd=Path(__file__).resolve().parent.parent)
+    return int(res.stdout.strip().splitlines()[-1]) / 1024.0  # ru_maxrss is in KiB on Linux
+
+
+def _scaling(opts: BenchOptions) -> dict[str, Any]:
+    out: dict[str, Any] = {"scaling_speed_mm_s": opts.scaling_speed * 1e3}
+    rows = []
+    for d in opts.durations:
+        wall, n, _, _ = _timed_run(_config(d, speed=opts.scaling_speed))
+        rows.append({"duration_s": d, "samples": n, "wall_s": round(wall, 4),
+                     "us_per_sample": round(wall / n * 1e6, 1)})
+    out["vs_duration"] = rows
+    out["duration_linearity"] = rows[-1]["us_per_sample"] / rows[0]["us_per_sample"]
+    rows = []
+    for Np in opts.nps:
+        wall, n, _, _ = _timed_run(_config(opts.duration, Np=Np))
+        rows.append({"Np": Np, "samples": n, "wall_s": round(wall, 4),
+                     "us_per_sample": round(wall / n * 1e6, 1)})
+    out["vs_np"] = rows
+    return out
+
+
+def _memory(opts: BenchOptions) -> dict[str, Any]:
+    rss = {d: _peak_rss_mb(d, opts.scaling_speed) for d in opts.rss_durations}
+    lo, hi = min(rss), max(rss)
+    return {"peak_rss_mb": [{"duration_s": d, "mb": round(v, 1)} for d, v in rss.items()],
+            "peak_rss_mb_60s": round(rss[hi], 1),
+            "rss_growth_mb_per_min": round((rss[hi] - rss[lo]) / (hi - lo) * 60.0, 2)}
+
+
+# --------------------------------------------------------------------------- all of it
+def bench(opts: BenchOptions | None = None, log: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Run every measurement; one flat-ish dict with the stable keys of the issue."""
+    opts = opts or BenchOptions()
+    say = log or (lambda _m: None)
+    config = _config(opts.duration)
+    out: dict[str, Any] = {
+        "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
+        "python": platform.python_version(), "duration_s": opts.duration, "quick": opts.duration < 1,
+    }
+    say("warm-up run (FMU export and caches)")
+    _timed_run(_config(min(opts.duration, 0.3)))
+
+    say("physics floor: recording the run's physics inputs")
+    calls, tcp_rec, n_rec = _record_run(config)
+    full, floor, steps = [], [], []
+    for i in range(opts.repeats):
+        say(f"full run and replay {i + 1}/{opts.repeats}")
+        wall, n, setup, tcp_full = _timed_run(config)
+        full.append(wall)
+        w, s, tcp_rep = _replay(config, calls)
+        floor.append(w)
+        steps.append(s)
+    T = config.T
+    full_s, floor_s = min(full), min(floor)
+    out.update({
+        "samples": n, "simulated_s": round(n * T, 6), "setup_s": round(setup, 4),
+        "full_run_s": round(full_s, 4), "physics_floor_s": round(floor_s, 4),
+        "step_only_s": round(min(steps), 4),
+        "physics_steps": sum(1 for c in calls if c[0] == "stepSimulation"),
+        "overhead_ratio": round(full_s / floor_s, 3),
+        "real_time_factor": round(n * T / full_s, 2),
+        "full_us_per_sample": round(full_s / n * 1e6, 1),
+        "floor_us_per_sample": round(floor_s / n * 1e6, 1),
+        "replay_tcp_deviation_m": float(np.max(np.abs(tcp_rep - tcp_rec))),
+        "recorded_equals_timed_run": bool(n_rec == n and np.array_equal(tcp_rec, tcp_full)),
+    })
+
+    say("breakdown by part")
+    bd, _ = _breakdown(config, full_s)
+    out["breakdown_us_per_sample"] = bd
+
+    say("FMU against the Python controller")
+    out.update({k: round(v, 3) for k, v in _fmu_vs_python(opts.fmu_samples).items()})
+    out["fmu_vs_python_ratio"] = round(out["fmu_us_per_sample"]
+                                       / out["python_controller_us_per_sample"], 3)
+    say("master (no physics) against libcosim")
+    out.update({k: round(v, 3) for k, v in _master_vs_libcosim(opts.fmu_samples).items()})
+
+    if opts.include_sweep:
+        say(f"sweep of {opts.sweep_runs} runs with 1 and 2 workers")
+        out.update({k: (round(v, 3) if isinstance(v, float) else v)
+                    for k, v in _sweep_speedup(opts.sweep_runs, opts.sweep_duration).items()})
+    say("cost against duration and Np")
+    out["scaling"] = _scaling(opts)
+    if opts.include_memory:
+        say("peak memory")
+        out.update(_memory(opts))
+    return out
+
+
+_TARGETS = {"overhead_ratio": ("<=", 1.15), "master_vs_libcosim_ratio": ("<=", 1.0),
+            "fmu_us_per_sample": ("<=", 10.0), "sweep_speedup_2_workers": (">=", 1.8)}
+
+
+def format_table(res: dict[str, Any]) -> str:
+    """The figures as a plain-text table."""
+    lines = [f"cosim bench: straight edge, {res['duration_s']:g} s following, "
+             f"{res['samples']} samples ({res['simulated_s']:g} s simulated), {res['machine']}", ""]
+
+    def row(name: str, value: Any, unit: str = "", key: str | None = None) -> None:
+        target = ""
+        if key in _TARGETS:
+            op, lim = _TARGETS[key]
+            ok = value <= lim if op == "<=" else value >= lim
+            target = f"target {op} {lim:g}: {'met' if ok else 'NOT met'}"
+        val = f"{value:.3f}" if isinstance(value, float) else str(value)
+        lines.append(f"  {name:<44} {val:>12} {unit:<8} {target}")
+
+    row("physics floor (replay), s", res["physics_floor_s"])
+    row("full co-simulation, s", res["full_run_s"])
+    row("overhead ratio (full / floor)", res["overhead_ratio"], key="overhead_ratio")
+    row("real-time factor (simulated / wall)", res["real_time_factor"])
+    row("replay tcp deviation, m", res["replay_tcp_deviation_m"])
+    lines.append("  per-sample breakdown of the full run (us):")
+    for k, v in res["breakdown_us_per_sample"].items():
+        row(f"    {k}", v, "us")
+    row("FMU via fmpy, us/sample", res["fmu_us_per_sample"], "us", key="fmu_us_per_sample")
+    row("Python (numpy) controller, us/sample", res["python_controller_us_per_sample"], "us")
+    row("master without physics, us/sample", res["master_us_per_sample"], "us")
+    row("libcosim step(n), us/sample", res["libcosim_us_per_sample"], "us")
+    row("libcosim driven per sample, us/sample", res["libcosim_driven_us_per_sample"], "us")
+    row("master / libcosim", res["master_vs_libcosim_ratio"], key="master_vs_libcosim_ratio")
+    if "sweep_speedup_2_workers" in res:
+        row(f"sweep of {res['sweep_runs']} runs, 1 worker, s", res["sweep_1_worker_s"])
+        row(f"sweep of {res['sweep_runs']} runs, 2 workers, s", res["sweep_2_worker_s"])
+        row("sweep speed-up with 2 workers", res["sweep_speedup_2_workers"],
+            key="sweep_speedup_2_workers")
+    sc = res["scaling"]
+    for r in sc["vs_duration"]:
+        row(f"  {r['duration_s']:g} s at {sc['scaling_speed_mm_s']:g} mm/s: us/sample",
+            r["us_per_sample"], "us")
+    row("cost per sample, longest / shortest", sc["duration_linearity"])
+    for r in sc["vs_np"]:
+        row(f"  Np = {r['Np']}: us/sample", r["us_per_sample"], "us")
+    if "peak_rss_mb_60s" in res:
+        for r in res["peak_rss_mb"]:
+            row(f"  peak RSS, {r['duration_s']:g} s run, MB", r["mb"], "MB")
+        row("peak RSS growth, MB per simulated minute", res["rss_growth_mb_per_min"], "MB")
+    return "\n".join(lines)
+
+
+def main() -> None:  # pragma: no cover - convenience
+    print(json.dumps(bench(), indent=2))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()
