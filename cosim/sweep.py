@@ -145,9 +145,15 @@ def _grid(lo: float, hi: float, step: float) -> list[float]:
 
 def sweep(cases: Sequence[SweepCase], *, lo: float = 5.0, hi: float = 150.0, step: float = 10.0,
           resolution: float = 1.0, workers: int = 2, scheduler: str | None = None,
-          cache_dir: str | Path | None = None, progress: bool = True,
+          cache_dir: str | Path | None = None, progress: bool = True, seeds: int = 1,
           task: Callable[[dict], dict] = run_summary) -> list[SweepResult]:
-    """Search each case's largest tolerable speed (mm/s); see the module docstring."""
+    """Search each case's largest tolerable speed (mm/s); see the module docstring.
+
+    With ``seeds`` > 1 every speed is run with the noise seeds ``seed … seed + seeds - 1`` and
+    passes only if all of them pass (the sensor noise makes a single run a random sample).
+    """
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise CosimError(f"seeds must be an integer >= 1, got {seeds!r}")
     if not (0 < lo < hi) or step <= 0 or resolution <= 0:
         raise CosimError("sweep speeds need 0 < lo < hi, step > 0 and resolution > 0 (mm/s)")
     if hi > 1000:
@@ -161,7 +167,7 @@ def sweep(cases: Sequence[SweepCase], *, lo: float = 5.0, hi: float = 150.0, ste
     bar = tqdm(total=0, unit="run", desc="sweep", disable=not progress)
     try:
         grid = _grid(lo, hi, step)
-        _run_round(pool, [(r, v) for r in results for v in grid], cache, bar, task)
+        _run_round(pool, [(r, v) for r in results for v in grid], cache, bar, task, seeds)
         brackets: dict[int, tuple[float, float]] = {}
         for i, r in enumerate(results):
             lo_pass, first_fail = _bracket(r, grid)
@@ -179,7 +185,7 @@ def sweep(cases: Sequence[SweepCase], *, lo: float = 5.0, hi: float = 150.0, ste
                 jobs.append((results[i], round(min(mid, b - resolution), 6)))
             if not jobs:
                 break
-            _run_round(pool, jobs, cache, bar, task)
+            _run_round(pool, jobs, cache, bar, task, seeds)
             for r, v in jobs:
                 i = results.index(r)
                 a, b = brackets[i]
@@ -219,24 +225,38 @@ def _prebuild_fmus(cases: Iterable[SweepCase]) -> None:
 
 
 def _run_round(pool: _Pool, jobs: list[tuple[SweepResult, float]], cache: Path | None,
-               bar: tqdm, task: Callable[[dict], dict]) -> None:
-    """Run the jobs not in the cache; each finished run is cached as soon as it finishes."""
+               bar: tqdm, task: Callable[[dict], dict], seeds: int = 1) -> None:
+    """Run the jobs not in the cache; each finished run is cached as soon as it finishes.
+
+    A job's summary is that of its first seed, with ``seeds_passed`` / ``seeds_run`` added and
+    ``completed`` / ``fraction_outside_band`` of the worst seed when any seed failed.
+    """
     from cosim.runner import write_json_atomic
 
     todo = []
-    bar.total += len(jobs)
+    got: dict[tuple[int, float], list[dict | None]] = {}
+    bar.total += len(jobs) * seeds
     bar.refresh()
-    for r, v in jobs:
-        cfg = r.case.base.with_(speed=v * 1e-3, stop_outside_band=True)
-        path = cache / f"{config_key(cfg)}.json" if cache is not None else None
-        if path is not None and path.is_file():
-            r.runs[v] = json.loads(path.read_text())["summary"]
-            bar.update(1)
-        else:
-            todo.append((r, v, cfg, path))
-    for i, summary in pool.map_unordered(task, [cfg.to_dict() for _, _, cfg, _ in todo]):
-        r, v, cfg, path = todo[i]
-        r.runs[v] = summary
+    for j, (r, v) in enumerate(jobs):
+        got[j, v] = [None] * seeds
+        for k in range(seeds):
+            cfg = r.case.base.with_(speed=v * 1e-3, stop_outside_band=True, seed=r.case.base.seed + k)
+            path = cache / f"{config_key(cfg)}.json" if cache is not None else None
+            if path is not None and path.is_file():
+                got[j, v][k] = json.loads(path.read_text())["summary"]
+                bar.update(1)
+            else:
+                todo.append((j, v, k, cfg, path))
+    for i, summary in pool.map_unordered(task, [t[3].to_dict() for t in todo]):
+        j, v, k, cfg, path = todo[i]
+        got[j, v][k] = summary
         if path is not None:
             write_json_atomic(path, {"config": cfg.to_dict(), "summary": summary})
         bar.update(1)
+    for j, (r, v) in enumerate(jobs):
+        runs = got[j, v]
+        failed = [s for s in runs if s is not None and not passes(s)]
+        summary = dict(failed[0] if failed else runs[0])
+        summary["seeds_run"] = seeds
+        summary["seeds_passed"] = seeds - len(failed)
+        r.runs[v] = summary

@@ -86,3 +86,13 @@ def test_bad_sweep_ranges():
         sweep(CASES, lo=1, hi=5000, progress=False)
     with pytest.raises(CosimError, match="Dask scheduler"):
         sweep(CASES, scheduler="tcp://127.0.0.1:1", progress=False, **GRID)
+
+
+def test_several_seeds_must_all_pass(reference):
+    res, _, _ = reference
+    multi = sweep(CASES, workers=2, progress=False, seeds=3, **GRID)
+    for one, three in zip(res, multi, strict=True):
+        assert three.max_speed_mm_s <= one.max_speed_mm_s
+        best = three.runs[three.max_speed_mm_s]
+        assert best["seeds_run"] == 3 and best["seeds_passed"] == 3
+        assert three.runs[three.first_fail_mm_s]["seeds_passed"] < 3

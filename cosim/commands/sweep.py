@@ -37,6 +37,8 @@ def add_parser(sub: argparse._SubParsersAction, name: str) -> None:
     p.add_argument("--step", type=float, default=10.0, help="coarse grid step, mm/s (default 10)")
     p.add_argument("--resolution", type=float, default=1.0, help="search resolution, mm/s (default 1)")
     p.add_argument("--duration", type=float, default=None, help="longest following time per run, s")
+    p.add_argument("--seeds", type=int, default=1,
+                   help="noise seeds per speed; a speed passes only if every seed does (default 1)")
     p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address (needs the dist extra)")
     p.add_argument("--cache", default="data/sweep-cache",
@@ -68,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     for c in cases:
         make_workpiece(c.base.contour)
     results = sweep(cases, lo=args.lo, hi=args.hi, step=args.step, resolution=args.resolution,
-                    workers=args.workers, scheduler=args.scheduler, cache_dir=args.cache)
+                    workers=args.workers, scheduler=args.scheduler, cache_dir=args.cache, seeds=args.seeds)
     df = pd.DataFrame([r.row() for r in results])
     write_csv_atomic(df, Path(args.out))
     with pd.option_context("display.width", 160, "display.max_columns", 20):
