@@ -49,9 +49,11 @@ __all__ = [
     "ik",
     "ik_all",
     "ik_config",
+    "ik_config_batch",
     "tcp_from_wrist",
     "tcp_pose",
     "tool_down_pose",
+    "unwrap_chain",
     "wrist_from_tcp",
 ]
 
@@ -210,6 +212,83 @@ def ik_config(
     q = [q1, q2, q3, q4, q5, q6]
     ref = [0.0] * 6 if q_ref is None else [float(v) for v in np.asarray(q_ref).reshape(6)]
     return np.array([_nearest(qi, ri) for qi, ri in zip(q, ref, strict=True)])
+
+
+def ik_config_batch(
+    p06: np.ndarray, r06: np.ndarray, config: IKConfig = IKConfig()
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`ik_config` for many wrist positions with one orientation, vectorised.
+
+    The same closed form, term by term, on arrays (what the position controller solves for
+    all the physics sub-steps of a sample at once); no ``2*pi`` shift, no limit check.
+
+    Parameters
+    ----------
+    p06 : numpy.ndarray, shape (m, 3)
+        Positions of DH frame 6 in DH frame 0, m.
+    r06 : numpy.ndarray, shape (3, 3)
+        The (common) orientation of DH frame 6 in DH frame 0.
+    config : IKConfig
+        The branch.
+
+    Returns
+    -------
+    q : numpy.ndarray, shape (m, 6)
+        Joint vectors, rad, each angle as the closed form gives it (before the ``2*pi`` shift
+        of :func:`ik_config`).
+    ok : numpy.ndarray of bool, shape (m,)
+        False where :func:`ik_config` would raise (out of reach) or meets the wrist
+        singularity (``|sin q5| < 1e-12``, where it takes a special branch): solve those
+        rows with :func:`ik_config`.
+    """
+    p = np.asarray(p06, dtype=float)
+    px, py, pz = p[:, 0], p[:, 1], p[:, 2]
+    with np.errstate(invalid="ignore"):
+        rho2 = px * px + py * py - _D3 * _D3
+        root = np.sqrt(rho2)
+        x1 = root if config.right else -root
+        q1 = np.arctan2(py, px) - np.arctan2(np.full_like(x1, -_D3), x1)
+        y1 = pz - _D1
+        c = (x1 * x1 + y1 * y1 - _A2 * _A2 - _L3 * _L3) / (2.0 * _A2 * _L3)
+        up = config.elbow_up if config.right else not config.elbow_up
+        phi = -np.arccos(c) if up else np.arccos(c)
+        q3 = phi - _BETA
+        q2 = np.arctan2(y1, x1) - np.arctan2(_L3 * np.sin(phi), _A2 + _L3 * np.cos(phi))
+        c1, s1 = np.cos(q1), np.sin(q1)
+        c23, s23 = np.cos(q2 + q3), np.sin(q2 + q3)
+        # columns of R03 (see _rot_cols_03); r[i][j] = R03[:, i] . R06[:, j], summed in the
+        # order of ik_config's sum() (which starts from 0: -0.0 terms give +0.0, as there)
+        col0 = (c1 * c23, s1 * c23, s23)
+        col1 = (-s1, c1)
+        col2 = (-c1 * s23, -s1 * s23, c23)
+        R = np.asarray(r06, dtype=float)
+        r20 = 0.0 + col2[0] * R[0, 0] + col2[1] * R[1, 0] + col2[2] * R[2, 0]
+        r21 = 0.0 + col2[0] * R[0, 1] + col2[1] * R[1, 1] + col2[2] * R[2, 1]
+        r02 = 0.0 + col0[0] * R[0, 2] + col0[1] * R[1, 2] + col0[2] * R[2, 2]
+        r12 = 0.0 + col1[0] * R[0, 2] + col1[1] * R[1, 2] + 0.0 * R[2, 2]
+        r22 = 0.0 + col2[0] * R[0, 2] + col2[1] * R[1, 2] + col2[2] * R[2, 2]
+        s5 = np.hypot(r02, r12)
+        if not config.wrist_pos:
+            s5 = -s5
+        q5 = np.arctan2(s5, r22)
+        g = np.where(s5 > 0, 1.0, -1.0)
+        q4 = np.arctan2(-r12 * g, -r02 * g)
+        q6 = np.arctan2(-r21 * g, r20 * g)
+    ok = (rho2 >= 0.0) & (np.abs(c) <= 1.0) & (np.abs(s5) >= 1e-12)
+    return np.stack([q1, q2, q3, q4, q5, q6], axis=1), ok
+
+
+def unwrap_chain(q: np.ndarray, q_ref: Any) -> np.ndarray:
+    """Shift each row of ``q`` by the ``2*pi`` multiples that bring it nearest the row before.
+
+    Row 0 is brought nearest ``q_ref``: the rule of :func:`ik_config`'s ``q_ref`` applied along
+    a path (each solution referred to the previous one), as the controller's sub-steps do.
+    """
+    two_pi = 2.0 * math.pi
+    q = np.asarray(q, dtype=float)
+    prev = np.vstack([np.asarray(q_ref, dtype=float).reshape(1, 6), q[:-1]])
+    k = np.cumsum(np.rint((prev - q) / two_pi), axis=0)
+    return q + two_pi * k
 
 
 def ik_all(t06: np.ndarray, q_ref: Any | None = None) -> list[tuple[IKConfig, np.ndarray]]:

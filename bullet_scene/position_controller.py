@@ -77,9 +77,19 @@ import numpy as np
 import pybullet as pb
 
 from bullet_scene.arm_model import EQ17, DiscreteTF
-from bullet_scene.kinematics import Q_WORK, IKConfig, IKError, ik, ik_config, wrist_from_tcp
+from bullet_scene.kinematics import (
+    Q_WORK,
+    IKConfig,
+    IKError,
+    ik,
+    ik_config,
+    ik_config_batch,
+    unwrap_chain,
+    wrist_from_tcp,
+)
 from bullet_scene.puma560_data import QLIM
 from bullet_scene.robot import Robot
+from bullet_scene.urdf import JOINT_NAMES
 from controllers.errors import CosimError
 
 __all__ = ["CartesianPositionController"]
@@ -182,6 +192,24 @@ class CartesianPositionController:
         self._v1 = np.zeros(3)
         self._q_next = np.zeros(6)
         self._i = 0
+        # the sub-step plan of the current sample (see set_setpoint): joint targets and
+        # velocity feed-forwards of every sub-step as lists, or None (solve each sub-step)
+        self._plan: tuple[list, list, np.ndarray] | None = None
+        # the wrist pose is the tcp pose times a constant: fixed orientation, constant offset
+        w0 = wrist_from_tcp(self._t_tcp)
+        self._r06 = w0[:3, :3].copy()
+        self._wrist_offset = w0[:3, 3].copy()
+        s_i = np.arange(1, n + 1, dtype=float) / n
+        s2, s3 = s_i * s_i, s_i * s_i * s_i
+        if interpolation == "linear":
+            self._basis = np.stack([1.0 - s_i, 0.0 * s_i, s_i, 0.0 * s_i], axis=1)
+        else:  # Hermite basis h00, h10, h01, h11 at the sub-step ends i/n, i = 1..n
+            self._basis = np.stack([2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s_i, 3 * s2 - 2 * s3, s3 - s2],
+                                   axis=1)
+        self._joints = list(robot.arm_joints)
+        self._gains = [self.position_gain] * 6
+        self._ones = [1.0] * 6
+        self._forces: list[float] | None = None
         self.configure_physics()
 
     # set-up ---------------------------------------------------------------------------------
@@ -233,6 +261,7 @@ class CartesianPositionController:
         self._v1[:] = 0.0
         self._q_next = q
         self._i = self.substeps_per_sample
+        self._plan = None
         self.robot.set_position_targets(q, np.zeros(6), position_gain=self.position_gain)
         return q
 
@@ -256,15 +285,36 @@ class CartesianPositionController:
         sp = np.asarray(xyz, dtype=float).reshape(3)
         if not np.all(np.isfinite(sp)):
             raise CosimError(f"set-point must be finite, got {xyz!r}")
-        self.ik(sp)  # refuse unreachable set-points (IKError) before they enter the filter
         u = sp - self._origin
-        self._r0, self._v0 = self._r1, self._v1
-        self._x = self._A @ self._x + self._B @ u[None, :]
-        self._r1 = self._origin + (self._C @ self._x)[0]
+        x = self._A @ self._x + self._B @ u[None, :]
+        r0, v0 = self._r1, self._v1
+        r1 = self._origin + (self._C @ x)[0]
+        v1 = v0
         if self.interpolation == "hermite":
             # r(k+2) predicted with the set-point held; central difference for v(k+1)
-            r2 = self._origin + (self._C @ (self._A @ self._x + self._B @ u[None, :]))[0]
-            self._v1 = (r2 - self._r0) / (2.0 * self.T)
+            r2 = self._origin + (self._C @ (self._A @ x + self._B @ u[None, :]))[0]
+            v1 = (r2 - r0) / (2.0 * self.T)
+        # IK of the set-point (refused if unreachable) and of every sub-step's reference,
+        # r(i/n) for i = 1..n, solved at once; rows the batch cannot take are solved one by
+        # one by ik() (the set-point now, the sub-steps in substep())
+        refs = self._basis @ np.stack([r0, self.T * v0, r1, self.T * v1])
+        pts = np.vstack([sp[None, :], refs]) - self.robot.base_position + self._wrist_offset
+        q_raw, ok = ik_config_batch(pts, self._r06, self._config)
+        q_prev = self._q_next
+        q_sp = unwrap_chain(q_raw[:1], q_prev)[0]
+        if not ok[0] or np.any(q_sp < QLIM[:, 0]) or np.any(q_sp > QLIM[:, 1]):
+            self.ik(sp)  # raises the IKError that names the cause
+        plan = None
+        if ok[1:].all():
+            q_path = unwrap_chain(q_raw[1:], q_prev)
+            if not (np.any(q_path < QLIM[:, 0]) or np.any(q_path > QLIM[:, 1])):
+                q_all = np.vstack([q_prev[None, :], q_path])
+                qd = (q_all[1:] - q_all[:-1]) / self.physics_dt
+                plan = (q_all[:-1].tolist(), qd.tolist(), q_path[-1])
+        self._x = x
+        self._r0, self._v0 = r0, v0
+        self._r1, self._v1 = r1, v1
+        self._plan = plan
         self._i = 0
 
     @property
@@ -288,6 +338,25 @@ class CartesianPositionController:
     def substep(self) -> None:
         """Joint targets for the coming physics step (call before each ``stepSimulation``)."""
         n = self.substeps_per_sample
+        plan = self._plan
+        if plan is not None:
+            i = self._i
+            if i < n:
+                q_target, qd = plan[0][i], plan[1][i]
+                self._i = i + 1
+                if self._i == n:
+                    self._q_next = plan[2]
+            else:  # beyond the sample: hold the last reference
+                q_target, qd = plan[2].tolist(), [0.0] * 6
+            if self._forces is None:
+                self._forces = [float(self.robot.max_torque[name]) for name in JOINT_NAMES]
+            pb.setJointMotorControlArray(
+                self.robot.body, self._joints, pb.POSITION_CONTROL,
+                targetPositions=q_target, targetVelocities=qd,
+                positionGains=self._gains, velocityGains=self._ones,
+                forces=self._forces, physicsClientId=self.robot.cid,
+            )
+            return
         q_now = self._q_next
         i = min(self._i + 1, n)
         self._q_next = self.ik(self._interpolate(i / n))

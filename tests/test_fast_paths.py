@@ -1,0 +1,95 @@
+"""The vectorised fast paths give what the scalar code they replace gives (to round-off)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pybullet as pb
+import pytest
+from numpy.testing import assert_allclose
+
+from bullet_scene.kinematics import (
+    Q_WORK,
+    WORK_TCP,
+    IKConfig,
+    _nearest,
+    ik,
+    ik_config,
+    ik_config_batch,
+    tool_down_pose,
+    unwrap_chain,
+    wrist_from_tcp,
+)
+from bullet_scene.position_controller import CartesianPositionController
+from bullet_scene.robot import Robot, pybullet_client
+
+
+@pytest.mark.parametrize("cfg", [IKConfig(r, e, w) for r in (True, False) for e in (True, False)
+                                 for w in (True, False)])
+def test_ik_batch_equals_ik_config(cfg):
+    rng = np.random.default_rng(1)
+    pts = np.array(WORK_TCP) + rng.uniform(-0.2, 0.2, (300, 3))
+    poses = [wrist_from_tcp(tool_down_pose(p)) for p in pts]
+    q, ok = ik_config_batch(np.array([t[:3, 3] for t in poses]), poses[0][:3, :3], cfg)
+    assert ok.all()
+    want = np.array([ik_config(t, cfg) for t in poses])
+    got = np.array([[_nearest(a, 0.0) for a in row] for row in q])
+    assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+def test_ik_batch_flags_what_ik_config_refuses():
+    r06 = wrist_from_tcp(tool_down_pose(WORK_TCP))[:3, :3]
+    _, ok = ik_config_batch(np.array([[5.0, 0.0, 0.3], [0.0, 0.0, 0.3], [0.5, 0.1, 0.3]]), r06)
+    assert ok.tolist() == [False, False, True]
+
+
+def test_unwrap_chain_follows_the_previous_row():
+    q = np.zeros((4, 6))
+    q[:, 0] = [np.pi - 0.01, -np.pi + 0.01, -np.pi + 0.03, np.pi - 0.02]
+    out = unwrap_chain(q, np.full(6, 2 * np.pi))
+    assert_allclose(out[:, 0], [3 * np.pi - 0.01, 3 * np.pi + 0.01, 3 * np.pi + 0.03, 3 * np.pi - 0.02])
+    assert_allclose(out[:, 1:], 2 * np.pi)
+
+
+def _drive(plan: bool, interpolation: str):
+    """Joint targets and velocities sent per sub-step for a set-point sequence."""
+    sent = []
+    with pybullet_client() as cid:
+        robot = Robot(cid)
+        ctrl = CartesianPositionController(robot, interpolation=interpolation)
+        ctrl.reset(WORK_TCP)
+        original = pb.setJointMotorControlArray
+
+        def spy(*args, **kw):
+            sent.append(np.r_[kw["targetPositions"], kw["targetVelocities"]])
+            return original(*args, **kw)
+
+        pb.setJointMotorControlArray = spy
+        try:
+            rng = np.random.default_rng(2)
+            for k in range(12):
+                ctrl.set_setpoint(np.add(WORK_TCP, rng.uniform(-0.01, 0.01, 3)))
+                if not plan:
+                    ctrl._plan = None
+                for _ in range(ctrl.substeps_per_sample + (2 if k == 5 else 0)):
+                    ctrl.substep()
+                    pb.stepSimulation(physicsClientId=cid)
+        finally:
+            pb.setJointMotorControlArray = original
+    return np.array(sent)
+
+
+@pytest.mark.parametrize("interpolation", ["hermite", "linear"])
+def test_controller_plan_equals_per_substep_ik(interpolation):
+    fast, slow = _drive(True, interpolation), _drive(False, interpolation)
+    assert fast.shape == slow.shape
+    assert_allclose(fast[:, :6], slow[:, :6], rtol=0, atol=1e-12)   # joint targets, rad
+    assert_allclose(fast[:, 6:], slow[:, 6:], rtol=0, atol=1e-8)    # feed-forward, rad/s
+
+
+def test_controller_plan_is_used_in_the_working_area():
+    with pybullet_client() as cid:
+        ctrl = CartesianPositionController(Robot(cid))
+        q0 = ctrl.reset(WORK_TCP)
+        ctrl.set_setpoint(np.add(WORK_TCP, (0.001, 0.0, 0.0)))
+        assert ctrl._plan is not None
+        assert_allclose(q0, ik(wrist_from_tcp(tool_down_pose(WORK_TCP)), Q_WORK)[0], atol=1e-12)
