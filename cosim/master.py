@@ -117,9 +117,9 @@ def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: Controlle
         if fmag > 0.5 * config.contact_threshold and fdir_mag > 0.0:
             n_hat = f_dir / fdir_mag
         t_hat = np.array([-n_hat[1], n_hat[0]])
-        q = wp.query(tcp[None, :])
-        s_now, dist = float(q.arc_length[0]), float(q.distance[0])
-        n_true = q.normal[0]
+        q = wp.query(tcp)  # one point: the workpiece's plain-float path
+        s_now, dist = float(q.arc_length), float(q.distance)
+        n_true = q.normal
         ftrue_mag = math.hypot(f_true[0], f_true[1])
 
         # ---- phase logic and the end of the run
