@@ -18,8 +18,6 @@ tool (eq. 3 with our sign convention, see :mod:`controllers.preview`).
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 
 __all__ = ["PreviewEstimator", "distance_to_polyline", "previewed_force_errors"]
@@ -91,11 +89,25 @@ class PreviewEstimator:
     def __init__(self, radius: float, Kt: float, max_trail: int = 400) -> None:
         self.radius = radius
         self.Kt = Kt
-        self._trail: deque[np.ndarray] = deque(maxlen=max_trail)
+        self.max_trail = int(max_trail)
+        # the trail, oldest first, is _buf[_lo:_hi]; twice the room so that appending is a
+        # write and only every max_trail appends the kept points move back to the front
+        self._buf = np.empty((2 * self.max_trail, 2))
+        self._lo = self._hi = 0
 
     def reset(self) -> None:
         """Forget the trail (a new run)."""
-        self._trail.clear()
+        self._lo = self._hi = 0
+
+    def _append(self, point: np.ndarray) -> None:
+        if self._hi == len(self._buf):
+            n = self._hi - self._lo
+            self._buf[:n] = self._buf[self._lo:self._hi]
+            self._lo, self._hi = 0, n
+        self._buf[self._hi] = point
+        self._hi += 1
+        if self._hi - self._lo > self.max_trail:
+            self._lo += 1
 
     def update(self, tcp: np.ndarray, t_hat: np.ndarray, spacing: float, hits: np.ndarray,
                fallback_contact: np.ndarray) -> np.ndarray:
@@ -106,9 +118,9 @@ class PreviewEstimator:
         """
         Np = hits.shape[0] - 1
         under = hits[0] if np.all(np.isfinite(hits[0])) else fallback_contact
-        if not self._trail or np.linalg.norm(under - self._trail[-1]) > 1e-7:
-            self._trail.append(np.array(under, float))
-        trail = np.array(self._trail)
+        if self._hi == self._lo or np.linalg.norm(under - self._buf[self._hi - 1]) > 1e-7:
+            self._append(under)
+        trail = self._buf[self._lo:self._hi]
         keep = (trail - tcp) @ t_hat >= -2.0 * self.radius
         ahead = hits[1:][np.all(np.isfinite(hits[1:]), axis=1)]
         edge = np.vstack([trail[keep], ahead]) if keep.any() else np.vstack([under[None], ahead])
