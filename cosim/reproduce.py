@@ -72,8 +72,11 @@ def _base(task: str, controller: str, preset: Preset, base: RunConfig) -> RunCon
 
 def reproduce(out_dir: str | Path = "data", *, quick: bool = False, workers: int = 2,
               scheduler: str | None = None, base: RunConfig | None = None,
-              progress: bool = True) -> pd.DataFrame:
-    """Run the reproduction; return the summary table (also written to ``summary.csv``)."""
+              progress: bool = True, seeds: int = 1) -> pd.DataFrame:
+    """Run the reproduction; return the summary table (also written to ``summary.csv``).
+
+    ``seeds`` > 1 makes every sweep speed pass only if all noise seeds pass.
+    """
     out = Path(out_dir)
     preset = QUICK if quick else FULL
     base = base or RunConfig()
@@ -89,14 +92,14 @@ def reproduce(out_dir: str | Path = "data", *, quick: bool = False, workers: int
     cases = [SweepCase(_base(t, c, preset, base)) for t, c in jobs]
     results = sweep(cases, lo=preset.lo, hi=preset.hi, step=preset.step,
                     resolution=preset.resolution, workers=workers, scheduler=scheduler,
-                    cache_dir=out / "sweep-cache", progress=progress)
+                    cache_dir=out / "sweep-cache", progress=progress, seeds=seeds)
     sweep_df = pd.DataFrame([r.row() for r in results])
     write_csv_atomic(sweep_df, out / "sweep.csv")
     # sensitivity: the same sweeps with the contact normal taken from a low-passed force
     nf_cases = [SweepCase(c.base.with_(normal_filter=NORMAL_FILTER)) for c in cases]
     nf_results = sweep(nf_cases, lo=preset.lo, hi=preset.hi, step=preset.step,
                        resolution=preset.resolution, workers=workers, scheduler=scheduler,
-                       cache_dir=out / "sweep-cache", progress=progress)
+                       cache_dir=out / "sweep-cache", progress=progress, seeds=seeds)
     nf_df = pd.DataFrame([{**r.row(), "normal_filter_s": NORMAL_FILTER} for r in nf_results])
     write_csv_atomic(nf_df, out / "sweep_normal_filter.csv")
     rows = []
