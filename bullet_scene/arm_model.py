@@ -13,7 +13,6 @@ powers of z.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -21,14 +20,18 @@ from typing import Any
 import numpy as np
 from scipy import signal
 
-from controllers.errors import CosimError
+from controllers.paper import PAPER_ARM
+from controllers.plant import ArmModel, arm_from_mapping, arm_from_zpk
 
 __all__ = ["EQ17", "EQ17_Z1", "DiscreteTF"]
 
 
 @dataclass(frozen=True)
-class DiscreteTF:
+class DiscreteTF(ArmModel):
     """``A(z) = num(z) / den(z)``, coefficients in descending powers of z, ``den[0] = 1``.
+
+    The design library's :class:`controllers.plant.ArmModel` (validation, normalisation,
+    zeros, poles, gain, DC gain) with the responses the scene and the identification need.
 
     Parameters
     ----------
@@ -38,68 +41,25 @@ class DiscreteTF:
         Sample period, s.
     """
 
-    num: tuple[float, ...]
-    den: tuple[float, ...]
-    T: float
-
-    def __post_init__(self) -> None:
-        num = np.trim_zeros(np.asarray(self.num, dtype=float), "f")
-        den = np.trim_zeros(np.asarray(self.den, dtype=float), "f")
-        if den.size == 0 or num.size == 0:
-            raise CosimError("A(z) needs a non-zero numerator and denominator")
-        if not (np.all(np.isfinite(num)) and np.all(np.isfinite(den))):
-            raise CosimError("A(z) coefficients must be finite")
-        if num.size > den.size:
-            raise CosimError("A(z) must be proper (deg num <= deg den)")
-        if not (math.isfinite(self.T) and self.T > 0):
-            raise CosimError(f"sample period must be > 0 s, got {self.T}")
-        object.__setattr__(self, "num", tuple(float(v) for v in num / den[0]))
-        object.__setattr__(self, "den", tuple(float(v) for v in den / den[0]))
-
     # construction ---------------------------------------------------------------------------
     @classmethod
     def from_zpk(
         cls, zeros: Sequence[complex], poles: Sequence[complex], gain: float, T: float
     ) -> DiscreteTF:
         """From zeros, poles and leading gain ``k`` (complex roots in conjugate pairs)."""
-        num, den = signal.zpk2tf(np.asarray(zeros, complex), np.asarray(poles, complex), gain)
-        return cls(tuple(np.real(np.atleast_1d(num))), tuple(np.real(den)), float(T))
+        return cls.of(arm_from_zpk(zeros, poles, gain, T))
 
     @classmethod
     def from_mapping(cls, data: Any) -> DiscreteTF:
         """From a plant-file mapping (see the module docstring)."""
-        if not isinstance(data, dict) or "T" not in data:
-            raise CosimError("plant mapping needs 'T' and zeros/poles/gain or num/den")
-        try:
-            if "num" in data and "den" in data:
-                return cls(tuple(data["num"]), tuple(data["den"]), float(data["T"]))
-            zeros = [complex(re, im) for re, im in data["zeros"]]
-            poles = [complex(re, im) for re, im in data["poles"]]
-            return cls.from_zpk(zeros, poles, float(data["gain"]), float(data["T"]))
-        except (KeyError, TypeError, ValueError) as exc:
-            raise CosimError(f"malformed plant mapping: {exc}") from exc
+        return cls.of(arm_from_mapping(data))
+
+    @classmethod
+    def of(cls, arm: ArmModel) -> DiscreteTF:
+        """The same transfer function as a :class:`DiscreteTF`."""
+        return cls(arm.num, arm.den, arm.T)
 
     # properties -----------------------------------------------------------------------------
-    @property
-    def zeros(self) -> np.ndarray:
-        """Zeros (complex array)."""
-        return np.roots(self.num) if len(self.num) > 1 else np.zeros(0, complex)
-
-    @property
-    def poles(self) -> np.ndarray:
-        """Poles (complex array)."""
-        return np.roots(self.den)
-
-    @property
-    def gain(self) -> float:
-        """Leading numerator coefficient ``k`` of the zero-pole-gain form."""
-        return self.num[0]
-
-    @property
-    def dc_gain(self) -> float:
-        """``A(1)``."""
-        return float(np.polyval(self.num, 1.0) / np.polyval(self.den, 1.0))
-
     @property
     def dominant_pole(self) -> complex:
         """The pole of largest magnitude (the slowest mode)."""
@@ -143,10 +103,6 @@ class DiscreteTF:
 #: -10.3445 +- j7.0804 give A(1) = 1 and reproduce the paper's printed Phi and Gamma.
 EQ17_Z1 = complex(-10.3445, 7.0804)
 
-#: A(z) of eq. (17): 0.003343 (z - z1)(z - z1*) / ((z - 0.5890)(z^2 + 0.308 z + 0.14648)),
-#: T = 28 ms, as printed (A(1) = 1.00006 from the rounding of the printed numbers).
-EQ17: DiscreteTF = DiscreteTF(
-    tuple(0.003343 * np.real(np.poly([EQ17_Z1, EQ17_Z1.conjugate()]))),
-    tuple(np.polymul([1.0, -0.5890], [1.0, 0.308, 0.14648])),
-    0.028,
-)
+#: A(z) of eq. (17) (the design library's :data:`controllers.paper.PAPER_ARM`), T = 28 ms;
+#: A(1) = 1.00005 from the rounding of the printed numbers.
+EQ17: DiscreteTF = DiscreteTF.of(PAPER_ARM)
