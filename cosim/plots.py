@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -12,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import pandas as pd
 
+from cosim.atomic import atomic_path
 from cosim.config import BAND
 
 __all__ = ["force_error_figure", "save_atomic", "sweep_figure"]
@@ -20,16 +19,10 @@ COLOURS = {"preview": "tab:blue", "linear": "tab:orange"}
 
 
 def save_atomic(fig: plt.Figure, path: Path, dpi: int = 110) -> Path:
-    """Save a figure as PNG through a temporary file and ``os.replace``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=path.parent)
-    os.close(fd)
+    """Save a figure as PNG atomically (see :func:`cosim.atomic.atomic_path`)."""
     try:
-        fig.savefig(tmp, dpi=dpi, metadata={"Software": None})
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        with atomic_path(path, suffix=".png") as tmp:
+            fig.savefig(tmp, dpi=dpi, metadata={"Software": None})
     finally:
         plt.close(fig)
     return path

@@ -4,17 +4,15 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import platform
-import tempfile
 from importlib import metadata
 from pathlib import Path
-from typing import Any
 
 from bullet_scene.workpieces import make_workpiece
 from controllers.errors import CosimError
 from controllers.plant import ArmModel
 from controllers.presets import DesignPair, design_pair
+from cosim.atomic import write_json_atomic
 from cosim.config import RunConfig
 from cosim.designs import load_plant_file
 from cosim.fmu_slave import ControllerSlave
@@ -22,7 +20,7 @@ from cosim.master import RunResult, run_loop
 from cosim.table import AtomicCsvWriter, columns_for
 from cosim.world import ModelWorld, World
 
-__all__ = ["design_for", "execute", "fmu_for", "make_world", "sidecar_path", "write_json_atomic"]
+__all__ = ["design_for", "execute", "fmu_for", "make_world", "sidecar_path"]
 
 
 def design_for(config: RunConfig) -> DesignPair:
@@ -67,20 +65,6 @@ def _versions() -> dict[str, str]:
 def sidecar_path(table: Path) -> Path:
     """The JSON beside a run table."""
     return table.with_suffix(".json")
-
-
-def write_json_atomic(path: Path, data: Any) -> None:
-    """Write JSON through a temporary file and ``os.replace``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=2, sort_keys=True, default=str)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def execute(config: RunConfig, out: str | Path | None = None) -> RunResult:

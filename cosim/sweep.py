@@ -231,7 +231,7 @@ def _run_round(pool: _Pool, jobs: list[tuple[SweepResult, float]], cache: Path |
     A job's summary is that of its first seed, with ``seeds_passed`` / ``seeds_run`` added and
     ``completed`` / ``fraction_outside_band`` of the worst seed when any seed failed.
     """
-    from cosim.runner import write_json_atomic
+    from cosim.atomic import write_json_atomic
 
     todo = []
     got: dict[tuple[int, float], list[dict | None]] = {}

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import tempfile
 from pathlib import Path
 
 from controllers.errors import CosimError
+from cosim.atomic import write_text_atomic
 
 __all__ = ["add_parser", "format_report", "run"]
 
@@ -49,19 +48,6 @@ def _check_out(path: Path) -> Path:
     if not path.parent.is_dir():
         raise CosimError(f"--out: directory {path.parent} does not exist")
     return path
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file in the same directory + os.replace."""
-    parent = path.parent
-    fd, tmp = tempfile.mkstemp(dir=parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _cfmt(v: list[float]) -> str:
@@ -137,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
         mapping = ident.plant_mapping()
         mapping["source"] = (f"cosim sysid --seed {args.seed} --duration {args.duration:g} "
                              f"--order {args.order[0]} {args.order[1]}")
-        _write_atomic(out, json.dumps(mapping, indent=2) + "\n")
+        write_text_atomic(out, json.dumps(mapping, indent=2) + "\n")
         report["plant_file"] = str(out)
     if args.json:
         print(json.dumps(report, indent=2))
