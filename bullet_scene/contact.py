@@ -362,29 +362,27 @@ class BulletContact:
             return
         pb = self._pb
         model = self.model
-        st = pb.getLinkState(
-            self.body,
-            self.centre_link,
-            computeLinkVelocity=1 if model.uses_velocity else 0,
-            computeForwardKinematics=1,
-            physicsClientId=self.client,
-        )
+        uses_velocity = model.damping > 0 or model.friction > 0  # model.uses_velocity, inlined
+        # positional (bodyUniqueId, linkIndex, computeLinkVelocity, computeForwardKinematics,
+        # physicsClientId): this runs before every physics step, and keywords cost ~0.7 us
+        st = pb.getLinkState(self.body, self.centre_link, 1 if uses_velocity else 0, 1, self.client)
         x, y, z = st[4]
-        if model.uses_velocity:
+        if uses_velocity:
             vx, vy = st[6][0], st[6][1]
         else:
             vx = vy = 0.0
         res = model.forces(x, y, vx, vy)
-        r = model.radius
-        for fx, fy, _d, nx, ny in res:
-            pb.applyExternalForce(
-                self.body,
-                self.roller_link,
-                (fx, fy, 0.0),
-                (x - r * nx, y - r * ny, z),
-                pb.WORLD_FRAME,
-                physicsClientId=self.client,
-            )
+        if res:
+            r = model.radius
+            for fx, fy, _d, nx, ny in res:
+                pb.applyExternalForce(
+                    self.body,
+                    self.roller_link,
+                    (fx, fy, 0.0),
+                    (x - r * nx, y - r * ny, z),
+                    pb.WORLD_FRAME,
+                    physicsClientId=self.client,
+                )
         self.last = res
 
     def last_force(self) -> np.ndarray:
