@@ -36,6 +36,7 @@ geometry (for tests and cross-checks).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -194,32 +195,51 @@ class PreviewSensor:
         -------
         PreviewReading
         """
-        _check(normal, tangent, spacing, n_points)
-        pb = self._pb
+        # plain floats: the same arithmetic as preview_rays, without numpy's per-call cost on
+        # a handful of points (this runs every sample)
+        px, py = float(position_xy[0]), float(position_xy[1])
+        nx, ny = float(normal[0]), float(normal[1])
+        tx, ty = float(tangent[0]), float(tangent[1])
+        if abs(math.hypot(nx, ny) - 1) > 1e-6 or abs(math.hypot(tx, ty) - 1) > 1e-6:
+            raise ValueError("normal and tangent must be unit vectors")
+        if abs(nx * tx + ny * ty) > 1e-6:
+            raise ValueError("normal and tangent must be perpendicular")
+        if not spacing >= 0 or n_points < 0:
+            raise ValueError("spacing >= 0 and n_points >= 0 required")
         h = self.half_length
-        n = np.asarray(normal, dtype=float)[:2]
-        starts, q = preview_rays(position_xy, normal, tangent, spacing, n_points, h)
-        ends = starts - 2.0 * h * n[None]
-        z = np.full((starts.shape[0], 1), self.z)
-        res = pb.rayTestBatch(
-            np.hstack([starts, z]).tolist(),
-            np.hstack([ends, z]).tolist(),
+        h2 = 2.0 * h
+        z = self.z
+        qs, starts, ends = [], [], []
+        for i in range(n_points + 1):
+            d = float(i) * spacing
+            qx, qy = px + d * tx, py + d * ty
+            sx, sy = qx + h * nx, qy + h * ny
+            qs.append((qx, qy))
+            starts.append([sx, sy, z])
+            ends.append([sx - h2 * nx, sy - h2 * ny, z])
+        res = self._pb.rayTestBatch(
+            starts,
+            ends,
             numThreads=1,
             collisionFilterMask=WORKPIECE_RAY_GROUP,
             physicsClientId=self.client,
         )
-        frac = np.full(len(res), np.nan)
-        for k, r in enumerate(res):
-            if r[0] == self.body:
-                frac[k] = r[2]
-            elif r[0] >= 0:
-                self.foreign_hits += 1
-        e = h - 2.0 * h * frac
-        hits = q + e[:, None] * n[None]
-        offsets = e[1:] - e[0]
+        body = self.body
+        nan = math.nan
+        e = []
+        for r in res:
+            if r[0] == body:
+                e.append(h - h2 * r[2])
+            else:
+                if r[0] >= 0:
+                    self.foreign_hits += 1
+                e.append(nan)
+        hits = np.array([(qx + ei * nx, qy + ei * ny) for (qx, qy), ei in zip(qs, e, strict=True)])
+        e0 = e[0]
+        offsets = np.array([ei - e0 for ei in e[1:]])
         if self.noise_std > 0 and n_points > 0:
             offsets = offsets + self.rng.normal(0.0, self.noise_std, n_points)
-        return PreviewReading(offsets, float(e[0]), hits)
+        return PreviewReading(offsets, float(e0), hits)
 
 
 class WristForceSensor:
