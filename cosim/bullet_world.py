@@ -29,28 +29,45 @@ class BulletWorld:
         self.T = config.T
         self.workpiece = self.scene.workpiece
         self.roller_radius = self.scene.roller_radius
+        # the tcp of the current sample, read once from pybullet (the master asks three times)
+        self._tcp: np.ndarray | None = None
 
     def reset(self, tcp_xy: np.ndarray) -> None:
+        self._tcp = None
         self.scene.reset(tcp_xy)
 
     def set_setpoint(self, xy: np.ndarray) -> None:
         self.scene.set_setpoint(xy)
 
     def advance_sample(self) -> None:
+        self._tcp = None
         self.scene.advance_sample()
+
+    def _tcp_now(self) -> np.ndarray:
+        if self._tcp is None:
+            self._tcp = self.scene.tcp_position()
+        return self._tcp
 
     def measured_force(self) -> np.ndarray:
         return self.scene.measured_force()
 
     def true_force(self) -> np.ndarray:
-        return self.scene.true_force()
+        # Scene.true_force at the tcp read once per sample
+        scene = self.scene
+        model = scene.contact_model
+        p = self._tcp_now()
+        vx = vy = 0.0
+        if model.uses_velocity:
+            vx, vy = (float(c) for c in scene.tcp_velocity()[:2])
+        res = model.forces(float(p[0]), float(p[1]), vx, vy)
+        return np.array([sum(c[0] for c in res), sum(c[1] for c in res)])
 
     def tcp_xy(self) -> np.ndarray:
-        return self.scene.tcp_position()[:2]
+        return self._tcp_now()[:2]
 
     def preview(self, origin: np.ndarray, tangent: np.ndarray, normal: np.ndarray,
                 spacing: float, Np: int) -> np.ndarray:
-        return self.scene.preview_reading(normal, tangent, spacing, Np).hits
+        return self.scene.preview_sensor.measure(self._tcp_now()[:2], normal, tangent, spacing, Np).hits
 
     def close(self) -> None:
         self.scene.close()
