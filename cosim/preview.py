@@ -18,6 +18,8 @@ tool (eq. 3 with our sign convention, see :mod:`controllers.preview`).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = ["PreviewEstimator", "distance_to_polyline", "previewed_force_errors"]
@@ -27,14 +29,23 @@ def distance_to_polyline(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
     """Distance of each of ``points`` (N, 2) to the polyline through ``poly`` (M, 2), m."""
     if len(poly) == 1:
         return np.linalg.norm(points - poly[0], axis=1)
-    a, b = poly[:-1], poly[1:]
-    ab = b - a
-    L2 = np.einsum("ij,ij->i", ab, ab)
+    # per coordinate on (N, M-1) arrays: the fewest numpy calls for the few points of a sample
+    ax, ay = poly[:-1, 0], poly[:-1, 1]
+    abx, aby = poly[1:, 0] - ax, poly[1:, 1] - ay
+    L2 = abx * abx + aby * aby
     L2 = np.where(L2 > 0, L2, 1.0)
-    ap = points[:, None, :] - a[None, :, :]
-    s = np.clip(np.einsum("nmj,mj->nm", ap, ab) / L2, 0.0, 1.0)
-    d = ap - s[..., None] * ab[None]
-    return np.sqrt(np.einsum("nmj,nmj->nm", d, d)).min(axis=1)
+    apx = points[:, 0:1] - ax
+    apy = points[:, 1:2] - ay
+    s = (apx * abx + apy * aby) / L2
+    np.clip(s, 0.0, 1.0, out=s)
+    dx = apx - s * abx
+    dy = apy - s * aby
+    return np.sqrt((dx * dx + dy * dy).min(axis=1))
+
+
+def _unit_or(d: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    n = math.hypot(float(d[0]), float(d[1]))
+    return d / n if n > 1e-12 else fallback
 
 
 def previewed_force_errors(tcp: np.ndarray, t_hat: np.ndarray, spacing: float, Np: int,
@@ -59,15 +70,15 @@ def previewed_force_errors(tcp: np.ndarray, t_hat: np.ndarray, spacing: float, N
     if Np == 0 or len(edge) == 0:
         return np.zeros(Np)
     along = (edge - tcp) @ t_hat
-    order = np.argsort(along, kind="stable")
-    poly = edge[order]
+    poly = edge[np.argsort(along, kind="stable")]
     # straight continuations beyond the measured ends, far enough for the roller to reach
     ext = 2.0 * radius + Np * spacing
-    d0 = poly[1] - poly[0] if len(poly) > 1 else t_hat
-    d1 = poly[-1] - poly[-2] if len(poly) > 1 else t_hat
-    d0 = d0 / (np.linalg.norm(d0) or 1.0) if np.linalg.norm(d0) > 1e-12 else t_hat
-    d1 = d1 / (np.linalg.norm(d1) or 1.0) if np.linalg.norm(d1) > 1e-12 else t_hat
-    poly = np.vstack([poly[0] - ext * d0, poly, poly[-1] + ext * d1])
+    if len(poly) > 1:
+        d0 = _unit_or(poly[1] - poly[0], t_hat)
+        d1 = _unit_or(poly[-1] - poly[-2], t_hat)
+    else:
+        d0 = d1 = _unit_or(t_hat, t_hat)
+    poly = np.concatenate([(poly[0] - ext * d0)[None], poly, (poly[-1] + ext * d1)[None]])
     centres = tcp[None, :] + np.arange(Np + 1)[:, None] * spacing * t_hat[None, :]
     gap = distance_to_polyline(centres, poly) - radius
     return Kt * (gap[0] - gap[1:])
@@ -117,11 +128,12 @@ class PreviewEstimator:
         the tool; ``fallback_contact`` stands in for row 0 when that ray saw nothing.
         """
         Np = hits.shape[0] - 1
-        under = hits[0] if np.all(np.isfinite(hits[0])) else fallback_contact
+        finite = np.isfinite(hits).all(axis=1)
+        under = hits[0] if finite[0] else fallback_contact
         if self._hi == self._lo or np.linalg.norm(under - self._buf[self._hi - 1]) > 1e-7:
             self._append(under)
         trail = self._buf[self._lo:self._hi]
         keep = (trail - tcp) @ t_hat >= -2.0 * self.radius
-        ahead = hits[1:][np.all(np.isfinite(hits[1:]), axis=1)]
+        ahead = hits[1:] if finite[1:].all() else hits[1:][finite[1:]]
         edge = np.vstack([trail[keep], ahead]) if keep.any() else np.vstack([under[None], ahead])
         return previewed_force_errors(tcp, t_hat, spacing, Np, edge, self.radius, self.Kt)
