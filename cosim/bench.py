@@ -381,7 +381,23 @@ def _master_vs_libcosim(samples: int) -> dict[str, float]:
 
 
 def _libcosim(path: str, T: float, samples: int) -> tuple[float, float]:
-    """libcosim's per-sample cost: ``step(n)`` natively, and driven sample by sample."""
+    """libcosim's per-sample cost: ``step(n)`` natively, and driven sample by sample.
+
+    Each in a fresh process: in one process, libcosim executions created after others were
+    destroyed step 5-10x slower (measured here with libcosimpy 0.0.6), which would flatter us.
+    """
+    out = []
+    for mode in ("native", "driven"):
+        code = ("from cosim.bench import _libcosim_child; "
+                f"_libcosim_child({path!r}, {T!r}, {samples!r}, {mode!r})")
+        res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                             cwd=Path(__file__).resolve().parent.parent)
+        out.append(float(res.stdout.strip().splitlines()[-1]))
+    return out[0], out[1]
+
+
+def _libcosim_child(path: str, T: float, samples: int, mode: str) -> None:
+    """Print libcosim's seconds per sample (run in a child process by :func:`_libcosim`)."""
     from fmpy import read_model_description
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -393,36 +409,38 @@ def _libcosim(path: str, T: float, samples: int) -> tuple[float, float]:
     vr = {v.name: v.valueReference for v in read_model_description(path).modelVariables}
     Np = sum(1 for n in vr if n.startswith("preview["))
     inputs = [vr["f_n"]] + [vr[f"preview[{i}]"] for i in range(1, Np + 1)]
-
-    def execution() -> tuple[Any, int, Any, Any]:
-        ex = CosimExecution.from_step_size(step_size=round(T * 1e9))
-        slave = ex.add_local_slave(CosimLocalSlave(fmu_path=path, instance_name="controller"))
-        observer = CosimObserver.create_last_value()
-        ex.add_observer(observer)
-        override = CosimManipulator.create_override()
-        ex.add_manipulator(override)
-        ex.real_initial_value(slave, vr["f_n"], 11.25)
-        return ex, slave, observer, override
-
-    ex, *_ = execution()
+    ex = CosimExecution.from_step_size(step_size=round(T * 1e9))
+    slave = ex.add_local_slave(CosimLocalSlave(fmu_path=path, instance_name="controller"))
+    observer = CosimObserver.create_last_value()
+    ex.add_observer(observer)
+    override = CosimManipulator.create_override()
+    ex.add_manipulator(override)
+    ex.real_initial_value(slave, vr["f_n"], 11.25)
     ex.step(10)  # initialisation outside the timing
-    t0 = time.perf_counter()
-    ex.step(samples)
-    native = (time.perf_counter() - t0) / samples
-    ex, slave, observer, override = execution()
-    ex.step(10)
-    zeros = [0.0] * Np
-    out = [vr["v_n"]]
-    t0 = time.perf_counter()
-    for k in range(samples):
-        override.slave_real_values(slave, inputs, [11.25 + 1e-3 * (k % 7), *zeros])
-        ex.step(1)
-        observer.last_real_values(slave, out)
-    driven = (time.perf_counter() - t0) / samples
-    return native, driven
+    if mode == "native":
+        t0 = time.perf_counter()
+        ex.step(samples)
+    else:
+        zeros = [0.0] * Np
+        out = [vr["v_n"]]
+        t0 = time.perf_counter()
+        for k in range(samples):
+            override.slave_real_values(slave, inputs, [11.25 + 1e-3 * (k % 7), *zeros])
+            ex.step(1)
+            observer.last_real_values(slave, out)
+    print((time.perf_counter() - t0) / samples)
 
 
 # --------------------------------------------------------------------------- 6: sweep
+def _warm_worker(config_dict: dict[str, Any]) -> dict[str, Any]:
+    """A sweep task that also waits, so that each worker of a pool gets one (warm-up)."""
+    from cosim.sweep import run_summary
+
+    out = run_summary(config_dict)
+    time.sleep(1.0)
+    return out
+
+
 def _sweep_speedup(runs: int, duration: float) -> dict[str, float]:
     from cosim.sweep import _Pool, run_summary
 
@@ -431,9 +449,9 @@ def _sweep_speedup(runs: int, duration: float) -> dict[str, float]:
     for workers in (1, 2):
         pool = _Pool(workers, None)
         try:
-            # warm the workers (interpreter, imports, FMU load) before timing the throughput
-            warm = [_config(0.05).to_dict() for _ in range(workers)]
-            for _ in pool.map_unordered(run_summary, warm):
+            # warm every worker (interpreter, imports, caches) before timing the throughput:
+            # each warm-up task holds its worker long enough that the other takes the next
+            for _ in pool.map_unordered(_warm_worker, [_config(0.05).to_dict()] * workers):
                 pass
             t0 = time.perf_counter()
             for _ in pool.map_unordered(run_summary, configs):
@@ -498,6 +516,7 @@ def bench(opts: BenchOptions | None = None, log: Callable[[str], None] | None = 
     out: dict[str, Any] = {
         "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
         "python": platform.python_version(), "duration_s": opts.duration, "quick": opts.duration < 1,
+        "load_average_1min_start": round(os.getloadavg()[0], 2),
     }
     say("warm-up run (FMU export and caches)")
     _timed_run(_config(min(opts.duration, 0.3)))
@@ -547,6 +566,7 @@ def bench(opts: BenchOptions | None = None, log: Callable[[str], None] | None = 
     if opts.include_memory:
         say("peak memory")
         out.update(_memory(opts))
+    out["load_average_1min_end"] = round(os.getloadavg()[0], 2)
     return out
 
 
