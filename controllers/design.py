@@ -61,6 +61,18 @@ def _positive(name: str, value: float, unit: str) -> float:
     return v
 
 
+def _check_common(design: PreviewDesign | LinearDesign) -> None:
+    """The checks every design shares: T, Kt > 0 and a finite f_d."""
+    _positive("T", design.T, "s")
+    _positive("Kt", design.Kt, "N/m")
+    try:
+        finite = math.isfinite(float(design.f_d))
+    except (TypeError, ValueError):
+        finite = False
+    if not finite:
+        raise CosimError(f"f_d must be finite (N), got {design.f_d!r}")
+
+
 class _JsonDesign:
     """Shared JSON, hashing and unit documentation of the design dataclasses."""
 
@@ -144,10 +156,7 @@ class PreviewDesign(_JsonDesign):
     name: str = field(default="")
 
     def __post_init__(self) -> None:
-        _positive("T", self.T, "s")
-        _positive("Kt", self.Kt, "N/m")
-        if not math.isfinite(float(self.f_d)):
-            raise CosimError(f"f_d must be finite (N), got {self.f_d!r}")
+        _check_common(self)
         n = len(self.Gamma)
         for name in ("H", "K", "L"):
             if len(getattr(self, name)) != n:
@@ -203,10 +212,7 @@ class LinearDesign(_JsonDesign):
     name: str = field(default="")
 
     def __post_init__(self) -> None:
-        _positive("T", self.T, "s")
-        _positive("Kt", self.Kt, "N/m")
-        if not math.isfinite(float(self.f_d)):
-            raise CosimError(f"f_d must be finite (N), got {self.f_d!r}")
+        _check_common(self)
         num, den = np.asarray(self.D_num, float), np.asarray(self.D_den, float)
         if not (np.all(np.isfinite(num)) and np.all(np.isfinite(den))):
             raise CosimError("D(z) coefficients must be finite")
