@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -41,6 +42,12 @@ def run(args: argparse.Namespace) -> int:
         raise CosimError(f"output {out} is a directory")
     if not out.parent.exists():
         raise CosimError(f"output directory {out.parent} does not exist")
+    ignored = [opt for opt, val in (("--rho", args.rho), ("--np", args.Np), ("--tail", None),
+                                    ("--process-var", args.process_var),
+                                    ("--measurement-var", args.measurement_var)) if val is not None]
+    if args.controller == "linear" and ignored:
+        print(f"note: {', '.join(ignored)} shape the preview controller only; the linear FMU does not use "
+              "them", file=sys.stderr)
     t0 = time.perf_counter()
     pair = design_from_args(args)
     design = pair.preview if args.controller == "preview" else pair.linear
