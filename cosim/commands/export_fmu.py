@@ -46,8 +46,8 @@ def run(args: argparse.Namespace) -> int:
                                     ("--process-var", args.process_var),
                                     ("--measurement-var", args.measurement_var)) if val is not None]
     if args.controller == "linear" and ignored:
-        print(f"note: {', '.join(ignored)} shape the preview controller only; the linear FMU does not use "
-              "them", file=sys.stderr)
+        print(f"note: the linear FMU does not use {', '.join(ignored)} (preview controller only)",
+              file=sys.stderr)
     t0 = time.perf_counter()
     pair = design_from_args(args)
     design = pair.preview if args.controller == "preview" else pair.linear
