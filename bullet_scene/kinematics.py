@@ -243,37 +243,41 @@ def ik_config_batch(
     """
     p = np.asarray(p06, dtype=float)
     px, py, pz = p[:, 0], p[:, 1], p[:, 2]
-    with np.errstate(invalid="ignore"):
-        rho2 = px * px + py * py - _D3 * _D3
-        root = np.sqrt(rho2)
-        x1 = root if config.right else -root
-        q1 = np.arctan2(py, px) - np.arctan2(np.full_like(x1, -_D3), x1)
-        y1 = pz - _D1
-        c = (x1 * x1 + y1 * y1 - _A2 * _A2 - _L3 * _L3) / (2.0 * _A2 * _L3)
-        up = config.elbow_up if config.right else not config.elbow_up
-        phi = -np.arccos(c) if up else np.arccos(c)
-        q3 = phi - _BETA
-        q2 = np.arctan2(y1, x1) - np.arctan2(_L3 * np.sin(phi), _A2 + _L3 * np.cos(phi))
-        c1, s1 = np.cos(q1), np.sin(q1)
-        c23, s23 = np.cos(q2 + q3), np.sin(q2 + q3)
-        # columns of R03 (see _rot_cols_03); r[i][j] = R03[:, i] . R06[:, j], summed in the
-        # order of ik_config's sum() (which starts from 0: -0.0 terms give +0.0, as there)
-        col0 = (c1 * c23, s1 * c23, s23)
-        col1 = (-s1, c1)
-        col2 = (-c1 * s23, -s1 * s23, c23)
-        R = np.asarray(r06, dtype=float)
-        r20 = 0.0 + col2[0] * R[0, 0] + col2[1] * R[1, 0] + col2[2] * R[2, 0]
-        r21 = 0.0 + col2[0] * R[0, 1] + col2[1] * R[1, 1] + col2[2] * R[2, 1]
-        r02 = 0.0 + col0[0] * R[0, 2] + col0[1] * R[1, 2] + col0[2] * R[2, 2]
-        r12 = 0.0 + col1[0] * R[0, 2] + col1[1] * R[1, 2] + 0.0 * R[2, 2]
-        r22 = 0.0 + col2[0] * R[0, 2] + col2[1] * R[1, 2] + col2[2] * R[2, 2]
-        s5 = np.hypot(r02, r12)
-        if not config.wrist_pos:
-            s5 = -s5
+    # out-of-reach rows are clipped into the domain (no NaN, no warning) and flagged in ok
+    rho2 = px * px + py * py - _D3 * _D3
+    root = np.sqrt(np.maximum(rho2, 0.0))
+    x1 = root if config.right else -root
+    q1 = np.arctan2(py, px) - np.arctan2(-_D3, x1)
+    y1 = pz - _D1
+    c = (x1 * x1 + y1 * y1 - _A2 * _A2 - _L3 * _L3) / (2.0 * _A2 * _L3)
+    up = config.elbow_up if config.right else not config.elbow_up
+    acos_c = np.arccos(np.clip(c, -1.0, 1.0))
+    phi = -acos_c if up else acos_c
+    q3 = phi - _BETA
+    q2 = np.arctan2(y1, x1) - np.arctan2(_L3 * np.sin(phi), _A2 + _L3 * np.cos(phi))
+    c1, s1 = np.cos(q1), np.sin(q1)
+    q23 = q2 + q3
+    c23, s23 = np.cos(q23), np.sin(q23)
+    # columns of R03 (see _rot_cols_03); r[i][j] = R03[:, i] . R06[:, j], summed in the
+    # order of ik_config's sum() (which starts from 0: -0.0 terms give +0.0, as there)
+    R = np.asarray(r06, dtype=float)
+    c1c23, s1c23 = c1 * c23, s1 * c23
+    c1s23, s1s23 = -c1 * s23, -s1 * s23
+    r20 = 0.0 + c1s23 * R[0, 0] + s1s23 * R[1, 0] + c23 * R[2, 0]
+    r21 = 0.0 + c1s23 * R[0, 1] + s1s23 * R[1, 1] + c23 * R[2, 1]
+    r02 = 0.0 + c1c23 * R[0, 2] + s1c23 * R[1, 2] + s23 * R[2, 2]
+    r12 = 0.0 + -s1 * R[0, 2] + c1 * R[1, 2] + 0.0 * R[2, 2]
+    r22 = 0.0 + c1s23 * R[0, 2] + s1s23 * R[1, 2] + c23 * R[2, 2]
+    s5 = np.hypot(r02, r12)
+    if config.wrist_pos:  # g = sign(s5) = +1 on every row that is ok
         q5 = np.arctan2(s5, r22)
-        g = np.where(s5 > 0, 1.0, -1.0)
-        q4 = np.arctan2(-r12 * g, -r02 * g)
-        q6 = np.arctan2(-r21 * g, r20 * g)
+        q4 = np.arctan2(-r12, -r02)
+        q6 = np.arctan2(-r21, r20)
+    else:  # s5 < 0: g = -1
+        s5 = -s5
+        q5 = np.arctan2(s5, r22)
+        q4 = np.arctan2(r12, r02)
+        q6 = np.arctan2(r21, -r20)
     ok = (rho2 >= 0.0) & (np.abs(c) <= 1.0) & (np.abs(s5) >= 1e-12)
     return np.stack([q1, q2, q3, q4, q5, q6], axis=1), ok
 

@@ -70,6 +70,7 @@ raises ``RuntimeError`` (like an FMU refusing a doStep at the wrong time). Sub-s
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -84,7 +85,6 @@ from bullet_scene.kinematics import (
     ik,
     ik_config,
     ik_config_batch,
-    unwrap_chain,
     wrist_from_tcp,
 )
 from bullet_scene.puma560_data import QLIM
@@ -93,6 +93,9 @@ from bullet_scene.urdf import JOINT_NAMES
 from controllers.errors import CosimError
 
 __all__ = ["CartesianPositionController"]
+
+_TWO_PI = 2.0 * math.pi
+_QLO, _QHI = QLIM[:, 0].copy(), QLIM[:, 1].copy()
 
 
 class CartesianPositionController:
@@ -283,7 +286,7 @@ class CartesianPositionController:
                 f"set_setpoint() after {self._i} of {self.substeps_per_sample} sub-steps"
             )
         sp = np.asarray(xyz, dtype=float).reshape(3)
-        if not np.all(np.isfinite(sp)):
+        if not (math.isfinite(sp[0]) and math.isfinite(sp[1]) and math.isfinite(sp[2])):
             raise CosimError(f"set-point must be finite, got {xyz!r}")
         u = sp - self._origin
         x = self._A @ self._x + self._B @ u[None, :]
@@ -294,23 +297,35 @@ class CartesianPositionController:
             # r(k+2) predicted with the set-point held; central difference for v(k+1)
             r2 = self._origin + (self._C @ (self._A @ x + self._B @ u[None, :]))[0]
             v1 = (r2 - r0) / (2.0 * self.T)
-        # IK of the set-point (refused if unreachable) and of every sub-step's reference,
-        # r(i/n) for i = 1..n, solved at once; rows the batch cannot take are solved one by
-        # one by ik() (the set-point now, the sub-steps in substep())
-        refs = self._basis @ np.stack([r0, self.T * v0, r1, self.T * v1])
-        pts = np.vstack([sp[None, :], refs]) - self.robot.base_position + self._wrist_offset
-        q_raw, ok = ik_config_batch(pts, self._r06, self._config)
+        # IK of the set-point (row 0, refused if unreachable) and of every sub-step's
+        # reference r(i/n), i = 1..n (rows 1..n), solved at once; rows the batch cannot take
+        # are solved one by one by ik() (the set-point now, the sub-steps in substep())
+        n = self.substeps_per_sample
+        pts = np.empty((n + 1, 3))
+        pts[0] = sp
+        np.matmul(self._basis, np.stack([r0, self.T * v0, r1, self.T * v1]), out=pts[1:])
+        pts -= self.robot.base_position
+        pts += self._wrist_offset
+        q, ok = ik_config_batch(pts, self._r06, self._config)
+        # 2*pi multiples as ik_config's q_ref gives them: the set-point and the first
+        # sub-step referred to the last joint vector, each later sub-step to the one before
+        # (kinematics.unwrap_chain, for both chains at once)
         q_prev = self._q_next
-        q_sp = unwrap_chain(q_raw[:1], q_prev)[0]
-        if not ok[0] or np.any(q_sp < QLIM[:, 0]) or np.any(q_sp > QLIM[:, 1]):
+        ref = np.empty_like(q)
+        ref[:2] = q_prev
+        ref[2:] = q[1:-1]
+        k = np.rint((ref - q) / _TWO_PI)
+        np.cumsum(k[1:], axis=0, out=k[1:])
+        q += _TWO_PI * k
+        bad = ~ok | ((q < _QLO) | (q > _QHI)).any(axis=1)
+        if bad[0]:
             self.ik(sp)  # raises the IKError that names the cause
         plan = None
-        if ok[1:].all():
-            q_path = unwrap_chain(q_raw[1:], q_prev)
-            if not (np.any(q_path < QLIM[:, 0]) or np.any(q_path > QLIM[:, 1])):
-                q_all = np.vstack([q_prev[None, :], q_path])
-                qd = (q_all[1:] - q_all[:-1]) / self.physics_dt
-                plan = (q_all[:-1].tolist(), qd.tolist(), q_path[-1])
+        if not bad[1:].any():
+            q_last = q[-1].copy()
+            q[0] = q_prev  # q now holds the joint vector at the start of each sub-step, and the end
+            qd = (q[1:] - q[:-1]) / self.physics_dt
+            plan = (q[:-1].tolist(), qd.tolist(), q_last)
         self._x = x
         self._r0, self._v0 = r0, v0
         self._r1, self._v1 = r1, v1
