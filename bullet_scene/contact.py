@@ -264,8 +264,11 @@ class EdgeContact:
             ``(fx, fy, d, nx, ny)`` per active contact: force on the roller (N), penetration
             (m), outward normal. Fast path used every physics step.
         """
-        out = []
         k, c, mu = self.stiffness, self.damping, self.friction
+        if c == 0.0 and mu == 0.0:
+            # the pure stiffness (the default): fn = k d > 0 for every raw contact (d > 0)
+            return [(k * d * nx, k * d * ny, d, nx, ny) for d, nx, ny in self._raw(x, y)]
+        out = []
         for d, nx, ny in self._raw(x, y):
             vn = vx * nx + vy * ny
             fn = k * d - c * vn
