@@ -212,7 +212,7 @@ class CartesianPositionController:
         self._joints = list(robot.arm_joints)
         self._gains = [self.position_gain] * 6
         self._ones = [1.0] * 6
-        self._forces: list[float] | None = None
+        self._forces = [float(robot.max_torque[name]) for name in JOINT_NAMES]
         self.configure_physics()
 
     # set-up ---------------------------------------------------------------------------------
@@ -363,8 +363,6 @@ class CartesianPositionController:
                     self._q_next = plan[2]
             else:  # beyond the sample: hold the last reference
                 q_target, qd = plan[2].tolist(), [0.0] * 6
-            if self._forces is None:
-                self._forces = [float(self.robot.max_torque[name]) for name in JOINT_NAMES]
             pb.setJointMotorControlArray(
                 self.robot.body, self._joints, pb.POSITION_CONTROL,
                 targetPositions=q_target, targetVelocities=qd,
