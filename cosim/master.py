@@ -58,8 +58,11 @@ class RunResult:
     summary: dict[str, Any]
 
 
+_FLOATS = (float, np.floating)
+
+
 def _fmt_row(values: list[float]) -> str:
-    return ",".join(repr(float(v)) if isinstance(v, float | np.floating) else str(v) for v in values)
+    return ",".join([repr(float(v)) if isinstance(v, _FLOATS) else str(v) for v in values])
 
 
 def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: ControllerSlave,
