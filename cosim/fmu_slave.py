@@ -128,8 +128,7 @@ class ControllerSlave:
         """Set the measured normal force (N) and the previewed force errors (N)."""
         self._in[0] = f_n
         if self.Np:
-            for i in range(self.Np):
-                self._in[i + 1] = preview[i]  # type: ignore[index]
+            self._in[1:self.Np + 1] = preview[:self.Np]  # type: ignore[index]
         if self.fmi_version == 2:
             self._set(self._comp, self._in_vr, self._n_in, self._in)
         else:
