@@ -130,7 +130,7 @@ class PreviewEstimator:
         Np = hits.shape[0] - 1
         finite = np.isfinite(hits).all(axis=1)
         under = hits[0] if finite[0] else fallback_contact
-        if self._hi == self._lo or np.linalg.norm(under - self._buf[self._hi - 1]) > 1e-7:
+        if self._hi == self._lo or math.hypot(*(under - self._buf[self._hi - 1])) > 1e-7:
             self._append(under)
         trail = self._buf[self._lo:self._hi]
         keep = (trail - tcp) @ t_hat >= -2.0 * self.radius
