@@ -88,8 +88,10 @@ def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: Controlle
     n0 = wp.normal_at(s0)
     start = p0 + n0 * (r + config.approach_gap)
     world.reset(start)
-    sp = start.copy()
-    v_prev = np.zeros(2)
+    # the set-point and the velocity command in plain floats (the same arithmetic as on
+    # 2-vectors, without numpy's per-call cost)
+    spx, spy = float(start[0]), float(start[1])
+    vpx = vpy = 0.0
     n_hat = n0.copy()
     track_ref = r - f_d / Kt
     metrics = FollowMetrics(f_d=f_d, T=T)
@@ -160,17 +162,18 @@ def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: Controlle
             preview = zeros
         if phase == APPROACH:
             v_n, e, u = config.approach_speed, fmag - f_d, config.approach_speed * Kt
-            v = config.approach_speed * -n0
+            vx, vy = config.approach_speed * -float(n0[0]), config.approach_speed * -float(n0[1])
         else:
             slave.set_inputs(fmag, preview if uses_preview else None)
             v_n, e, u = slave.outputs()
             if not (math.isfinite(v_n) and abs(v_n) < V_DIVERGED) and not end_reason:
                 end_reason = f"controller diverged (v_n = {v_n:.3g} m/s)"
-            v = -v_n * n_hat + v_t * t_hat
+            nx, ny = float(n_hat[0]), float(n_hat[1])
+            vx, vy = -v_n * nx + v_t * -ny, -v_n * ny + v_t * nx  # -v_n n + v_t t, t = (-ny, nx)
         if end_reason:
-            v = np.zeros(2)
-        sp = sp + 0.5 * T * (v + v_prev)
-        v_prev = v
+            vx = vy = 0.0
+        spx, spy = spx + 0.5 * T * (vx + vpx), spy + 0.5 * T * (vy + vpy)
+        vpx, vpy = vx, vy
 
         # ---- record
         err_n = math.atan2(n_true[0] * n_hat[1] - n_true[1] * n_hat[0], float(n_true @ n_hat))
@@ -178,16 +181,16 @@ def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: Controlle
             metrics.add(ftrue_mag, e, dist - track_ref, s_now)
         if write is not None:
             write(_fmt_row([
-                t, PHASE_NAMES[phase] if not end_reason else "stopped", tcp[0], tcp[1], sp[0], sp[1],
+                t, PHASE_NAMES[phase] if not end_reason else "stopped", tcp[0], tcp[1], spx, spy,
                 f[0], f[1], fmag, e, ftrue_mag, f_true[0], f_true[1], n_hat[0], n_hat[1],
-                n_true[0], n_true[1], err_n, v_n, v_t, v[0], v[1], u, s_now, dist, dist - track_ref,
+                n_true[0], n_true[1], err_n, v_n, v_t, vx, vy, u, s_now, dist, dist - track_ref,
                 *preview,
             ]))
         if end_reason:
             break
 
         # ---- commit the sample and advance the world
-        world.set_setpoint(sp)
+        world.set_setpoint(np.array([spx, spy]))
         if phase != APPROACH:
             slave.do_step(t, T)
         try:
