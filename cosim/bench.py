@@ -32,6 +32,7 @@ from __future__ import annotations
 import contextlib
 import gc
 import json
+import math
 import os
 import platform
 import subprocess
@@ -347,23 +348,62 @@ class _NullWorld:
         pass
 
 
+class _NullEstimator:
+    """Preview estimation that costs nothing (zero previews): it is preview sensing, not master."""
+
+    def __init__(self, radius: float, Kt: float) -> None:
+        self._zeros: np.ndarray | None = None
+
+    def update(self, tcp: np.ndarray, t_hat: np.ndarray, spacing: float, hits: np.ndarray,
+               fallback_contact: np.ndarray) -> np.ndarray:
+        if self._zeros is None or len(self._zeros) != len(hits) - 1:
+            self._zeros = np.zeros(len(hits) - 1)
+        return self._zeros
+
+
+def _master_loop_us(pair: Any, path: str, samples: int, estimate: bool) -> float:
+    """µs per sample of ``run_loop`` over the null world (best of 3)."""
+    import cosim.master as master
+
+    config = RunConfig(duration=samples * pair.preview.T, settle_time=0.0, approach_gap=0.0)
+    saved = master.PreviewEstimator
+    if not estimate:
+        master.PreviewEstimator = _NullEstimator  # type: ignore[assignment, misc]
+    try:
+        from cosim.fmu_slave import ControllerSlave
+
+        best = math.inf
+        with ControllerSlave(path) as slave:
+            for _ in range(3):
+                t0 = time.perf_counter()
+                result = master.run_loop(config, pair, _NullWorld(config), slave, None)
+                best = min(best, (time.perf_counter() - t0) / result.samples)
+    finally:
+        master.PreviewEstimator = saved
+    return best * 1e6
+
+
 def _master_vs_libcosim(samples: int) -> dict[str, float]:
+    """The master stepping only the FMU (no physics, no sensing) against libcosim.
+
+    Ours: ``run_loop`` over a world without physics whose force, tcp and preview readings
+    are constants, with the preview estimation stubbed (the breakdown counts it as preview
+    sensing); the FMU through fmpy. libcosim: the same FMI 2 FMU, ``step(n)`` for the same
+    number of samples (its own per-step cost, the inputs held), and also driven sample by
+    sample from Python (override the inputs, ``step(1)``, read ``v_n``), as a master must
+    when the inputs come from a Python world.
+    """
     from controllers.presets import design_pair
     from cosim.fmu_slave import ControllerSlave
-    from cosim.master import run_loop
     from fmus.export import cached_fmu
 
     pair = design_pair()
     path = str(cached_fmu(pair.preview, 2))
     T = pair.preview.T
-    # ours: the master's loop over a world without physics, the FMU through fmpy
-    config = RunConfig(duration=samples * T, settle_time=0.0, approach_gap=0.0)
-    world = _NullWorld(config)
+    ours = _master_loop_us(pair, path, samples, estimate=False)
+    with_estimation = _master_loop_us(pair, path, samples, estimate=True)
+    # the FMU calls alone, in the master's order
     with ControllerSlave(path) as slave:
-        t0 = time.perf_counter()
-        result = run_loop(config, pair, world, slave, None)
-        ours = (time.perf_counter() - t0) / result.samples
-        # the FMU calls alone, in the master's order
         f = [11.25 + 1e-3 * (k % 7) for k in range(samples)]
         prev = [0.0] * pair.preview.Np
         slave.start(0.0)
@@ -372,12 +412,14 @@ def _master_vs_libcosim(samples: int) -> dict[str, float]:
             slave.set_inputs(f[k], prev)
             slave.outputs()
             slave.do_step(k * T, T)
-        calls = (time.perf_counter() - t0) / samples
-    lib, lib_driven = _libcosim(path, T, samples)
-    return {"master_us_per_sample": ours * 1e6, "master_fmu_calls_us_per_sample": calls * 1e6,
-            "libcosim_us_per_sample": lib * 1e6,
-            "libcosim_driven_us_per_sample": lib_driven * 1e6,
-            "master_vs_libcosim_ratio": ours / lib}
+        calls = (time.perf_counter() - t0) / samples * 1e6
+    lib, lib_driven = (v * 1e6 for v in _libcosim(path, T, samples))
+    return {"master_us_per_sample": ours,
+            "master_with_preview_estimation_us_per_sample": with_estimation,
+            "master_fmu_calls_us_per_sample": calls,
+            "libcosim_us_per_sample": lib, "libcosim_driven_us_per_sample": lib_driven,
+            "master_vs_libcosim_ratio": ours / lib,
+            "master_vs_libcosim_driven_ratio": ours / lib_driven}
 
 
 def _libcosim(path: str, T: float, samples: int) -> tuple[float, float]:
@@ -598,7 +640,9 @@ def format_table(res: dict[str, Any]) -> str:
         row(f"    {k}", v, "us")
     row("FMU via fmpy, us/sample", res["fmu_us_per_sample"], "us", key="fmu_us_per_sample")
     row("Python (numpy) controller, us/sample", res["python_controller_us_per_sample"], "us")
-    row("master without physics, us/sample", res["master_us_per_sample"], "us")
+    row("master without physics or sensing, us/sample", res["master_us_per_sample"], "us")
+    row("  the same with preview estimation, us/sample",
+        res["master_with_preview_estimation_us_per_sample"], "us")
     row("libcosim step(n), us/sample", res["libcosim_us_per_sample"], "us")
     row("libcosim driven per sample, us/sample", res["libcosim_driven_us_per_sample"], "us")
     row("master / libcosim", res["master_vs_libcosim_ratio"], key="master_vs_libcosim_ratio")
