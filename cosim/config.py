@@ -55,6 +55,7 @@ class RunConfig:
     lost_contact_time: float = 0.1
     stop_outside_band: bool = False
     normal_filter: float = 0.0
+    roller_radius: float | None = None
     T: float = PAPER_T
     physics_dt: float = 0.001
     extra: dict[str, Any] = field(default_factory=dict)
@@ -78,6 +79,11 @@ class RunConfig:
                 raise CosimError(f"{name} must be finite and >= 0, got {v!r}")
         if self.duration is not None:
             _finite_positive("duration", self.duration, "s")
+        if self.roller_radius is not None:
+            _finite_positive("roller_radius", self.roller_radius, "m")
+            if self.world != "model":
+                raise CosimError("the roller radius is part of the robot's tool geometry; "
+                                 "--roller-radius applies to --world model only")
         if self.stop_s is not None:
             _finite_positive("stop_s", self.stop_s, "m")
             if self.stop_s <= self.start_s:

@@ -116,11 +116,17 @@ def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: Controlle
         f_true = world.true_force()
         tcp = world.tcp_xy()
         fmag = math.hypot(f[0], f[1])
-        # the normal from the force (Fig. 2), optionally from a low-passed force vector
-        f_dir = f if alpha >= 1.0 else (f_filt := f if f_filt is None else f_filt + alpha * (f - f_filt))
-        fdir_mag = math.hypot(f_dir[0], f_dir[1])
-        if fmag > 0.5 * config.contact_threshold and fdir_mag > 0.0:
-            n_hat = f_dir / fdir_mag
+        # the normal from the force (Fig. 2), optionally from a low-passed force vector; in free
+        # space the reading is noise, so the expected normal is kept until contact
+        if phase != APPROACH and fmag > 0.5 * config.contact_threshold:
+            if alpha < 1.0:
+                f_filt = f.copy() if f_filt is None else f_filt + alpha * (f - f_filt)
+                f_dir = f_filt
+            else:
+                f_dir = f
+            fdir_mag = math.hypot(f_dir[0], f_dir[1])
+            if fdir_mag > 0.0:
+                n_hat = f_dir / fdir_mag
         t_hat = np.array([-n_hat[1], n_hat[0]])
         q = wp.query(tcp)  # one point: the workpiece's plain-float path
         s_now, dist = float(q.arc_length), float(q.distance)

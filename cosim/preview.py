@@ -73,15 +73,22 @@ def previewed_force_errors(tcp: np.ndarray, t_hat: np.ndarray, spacing: float, N
     poly = edge[np.argsort(along, kind="stable")]
     # straight continuations beyond the measured ends, far enough for the roller to reach
     ext = 2.0 * radius + Np * spacing
-    if len(poly) > 1:
-        d0 = _unit_or(poly[1] - poly[0], t_hat)
-        d1 = _unit_or(poly[-1] - poly[-2], t_hat)
-    else:
-        d0 = d1 = _unit_or(t_hat, t_hat)
+    # each along the chord to the nearest point at least 1 µm away: the measured points lie on
+    # the edge, so a short chord on one face is exact, while (nearly) coincident points, as the
+    # sensor gives at rest, would aim it anywhere, and a long chord could span a corner
+    d0 = _end_direction(poly, 1e-6, t_hat)
+    d1 = -_end_direction(poly[::-1], 1e-6, -t_hat)
     poly = np.concatenate([(poly[0] - ext * d0)[None], poly, (poly[-1] + ext * d1)[None]])
     centres = tcp[None, :] + np.arange(Np + 1)[:, None] * spacing * t_hat[None, :]
     gap = distance_to_polyline(centres, poly) - radius
     return Kt * (gap[0] - gap[1:])
+
+
+def _end_direction(poly: np.ndarray, min_chord: float, default: np.ndarray) -> np.ndarray:
+    """Unit vector from ``poly[0]`` to the first point at least ``min_chord`` away (else ``default``)."""
+    chord = poly[1:] - poly[0]
+    far = np.nonzero(np.hypot(chord[:, 0], chord[:, 1]) >= min_chord)[0]
+    return _unit_or(chord[far[0]], default) if far.size else default
 
 
 class PreviewEstimator:

@@ -45,8 +45,9 @@ def make_world(config: RunConfig, arm: ArmModel) -> World:
         from bullet_scene.scene import DEFAULT_EDGE_ORIGIN, DEFAULT_EDGE_YAW
 
         wp = make_workpiece(config.contour).transformed(DEFAULT_EDGE_ORIGIN, DEFAULT_EDGE_YAW)
+        radius = {} if config.roller_radius is None else {"roller_radius": config.roller_radius}
         return ModelWorld(wp, arm, config.Kt, noise=config.noise, preview_noise=config.preview_noise,
-                          seed=config.seed)
+                          seed=config.seed, **radius)
     from cosim.bullet_world import BulletWorld
 
     return BulletWorld(config, arm)

@@ -101,3 +101,36 @@ def test_atomic_writer_leaves_nothing_on_failure(tmp_path):
 def test_run_config_rejects_bad_input(kw, match):
     with pytest.raises(CosimError, match=match):
         RunConfig(**kw)
+
+
+@pytest.mark.parametrize("radius", [0.010, 0.040])
+def test_estimator_follows_the_exact_envelope_round_a_corner_with_noisy_normals(radius):
+    """The roller rolls round the convex 30° corner; the sensor looks along noisy normals."""
+    from cosim.preview import PreviewEstimator
+
+    wp = make_workpiece("step")
+    rng = np.random.default_rng(4)
+    spacing, Np, pen = 0.0002, 5, 0.0008
+    path = wp.offset_path(radius - pen, spacing=spacing, s_range=(0.15 - 3 * radius, 0.15 + 3 * radius))
+    est = PreviewEstimator(radius, KT)
+    worst = 0.0
+    for k in range(1, len(path) - Np - 1):
+        c = path[k]
+        q = wp.query(c[None])
+        tilt = rng.normal(0.0, 0.02)
+        n = np.array([[np.cos(tilt), -np.sin(tilt)], [np.sin(tilt), np.cos(tilt)]]) @ q.normal[0]
+        t = np.array([-n[1], n[0]])
+        hits = ray_edge_points(wp, c, t, n, spacing, Np)
+        p = est.update(c, t, spacing, hits, c - (radius - pen) * n)
+        centres = c[None] + np.arange(Np + 1)[:, None] * spacing * t[None]
+        gap = wp.query(centres).distance - radius
+        worst = max(worst, float(np.max(np.abs(p - KT * (gap[0] - gap[1:])))))
+    assert worst < 0.3  # N; the chord across the corner is the only approximation
+
+
+def test_large_roller_step_in_the_design_model_world():
+    from cosim.runner import execute
+
+    r = execute(RunConfig(world="model", roller_radius=0.04, contour="step", speed=0.004, seed=2,
+                          start_s=0.10, stop_s=0.20))
+    assert r.completed and r.summary["fraction_outside_band"] == 0.0

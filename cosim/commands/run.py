@@ -29,6 +29,8 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fmi", dest="fmi_version", type=int, choices=(2, 3), default=2,
                    help="FMI version of the exported FMU (default 2)")
     p.add_argument("--fmu", default=None, help="run this controller FMU instead of exporting ours")
+    p.add_argument("--roller-radius", type=float, default=None,
+                   help="roller radius, mm (--world model only; the robot's tool has 10 mm)")
     p.add_argument("--world", choices=("bullet", "model"), default="bullet",
                    help="bullet: the pybullet PUMA 560 (default); model: the design model A(z)")
 
@@ -40,6 +42,7 @@ def config_from_args(args: argparse.Namespace, **override: object) -> RunConfig:
         noise=args.noise, preview_noise=args.preview_noise * 1e-3, friction=args.friction,
         seed=args.seed, f_d=args.fd, plant=args.plant, fmi_version=args.fmi_version, fmu=args.fmu,
         world=args.world, normal_filter=args.normal_filter,
+        roller_radius=None if args.roller_radius is None else args.roller_radius * 1e-3,
     )
     if getattr(args, "speed", None) is not None:
         kw["speed"] = args.speed * 1e-3
