@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import scipy.linalg
 
@@ -26,7 +28,11 @@ def solve_dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, what:
     last: Exception | None = None
     for balanced in (True, False):
         try:
-            X = scipy.linalg.solve_discrete_are(A, B, Q, R, balanced=balanced)
+            # the balancing of a degenerate pencil may warn on the way to a failure that the
+            # residual check below (or the unbalanced retry) handles
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                X = scipy.linalg.solve_discrete_are(A, B, Q, R, balanced=balanced)
         except (np.linalg.LinAlgError, ValueError) as exc:
             last = exc
             continue
