@@ -112,20 +112,20 @@ def _built(config: RunConfig) -> Iterator[tuple[Any, Any, Any, float]]:
         slave.terminate()
 
 
-def _timed_run(config: RunConfig, record: bool = True) -> tuple[float, int, float, Any]:
-    """Wall time of ``run_loop`` (s), samples, setup time (s), the final tcp."""
+def _timed_run(config: RunConfig, record: bool = True) -> tuple[float, int, float, Any, float]:
+    """Wall time of ``run_loop`` (s), samples, setup time (s), the final tcp, CPU time (s)."""
     from cosim.master import run_loop
     from cosim.table import AtomicCsvWriter, columns_for
 
     with _built(config) as (pair, world, slave, setup), tempfile.TemporaryDirectory() as tmp:
         writer = AtomicCsvWriter(Path(tmp) / "run.csv", columns_for(config.Np)) if record else None
         gc.collect()
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         result = run_loop(config, pair, world, slave, writer.write if writer else None)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         if writer is not None:
             writer.abort()
-        return wall, result.samples, setup, np.array(world.tcp_xy(), float)
+        return wall, result.samples, setup, np.array(world.tcp_xy(), float), cpu
 
 
 class _CallLog:
@@ -170,8 +170,8 @@ def _record_run(config: RunConfig) -> tuple[list, np.ndarray, int]:
         return log.calls, np.array(world.tcp_xy(), float), result.samples
 
 
-def _replay(config: RunConfig, calls: list) -> tuple[float, float, np.ndarray]:
-    """Replay a call log in a fresh identical scene: (wall s, step-only wall s, final tcp)."""
+def _replay(config: RunConfig, calls: list) -> tuple[float, float, np.ndarray, float]:
+    """Replay a call log in a fresh identical scene: (wall s, step-only wall s, final tcp, CPU s)."""
     import pybullet as pb
 
     from cosim.runner import design_for, make_world
@@ -183,10 +183,10 @@ def _replay(config: RunConfig, calls: list) -> tuple[float, float, np.ndarray]:
         prepared = [(getattr(pb, name), args, {**kw, "physicsClientId": cid})
                     for name, args, kw in calls]
         gc.collect()
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         for fn, args, kw in prepared:
             fn(*args, **kw)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         tcp = np.array(world.tcp_xy(), float)
         n_steps = sum(1 for name, _, _ in calls if name == "stepSimulation")
         step = pb.stepSimulation
@@ -194,20 +194,24 @@ def _replay(config: RunConfig, calls: list) -> tuple[float, float, np.ndarray]:
         for _ in range(n_steps):
             step(physicsClientId=cid)
         step_only = time.perf_counter() - t0
-        return wall, step_only, tcp
+        return wall, step_only, tcp, cpu
     finally:
         world.close()
 
 
 # --------------------------------------------------------------------------- 3: breakdown
 class _Timers:
+    """Accumulated time and call count per part; :meth:`inner_overhead` calibrates the timer."""
+
     def __init__(self) -> None:
         self.t: dict[str, float] = dict.fromkeys(PARTS, 0.0)
+        self.n: dict[str, int] = dict.fromkeys(PARTS, 0)
         self.perf = time.perf_counter
 
     def wrap(self, part: str, fn: Callable) -> Callable:
         perf = self.perf
         t = self.t
+        n = self.n
 
         def timed(*args: Any, **kw: Any) -> Any:
             t0 = perf()
@@ -215,8 +219,22 @@ class _Timers:
                 return fn(*args, **kw)
             finally:
                 t[part] += perf() - t0
+                n[part] += 1
 
         return timed
+
+    @staticmethod
+    def inner_overhead(calls: int = 20_000) -> float:
+        """Seconds a timed call adds inside its own measurement (wrapping a no-op)."""
+        probe = _Timers()
+        noop = probe.wrap("master", lambda *a, **k: None)
+        best = math.inf
+        for _ in range(3):
+            probe.t["master"] = 0.0
+            for _ in range(calls):
+                noop(1, x=2)
+            best = min(best, probe.t["master"] / calls)
+        return best
 
 
 def _breakdown(config: RunConfig, clean_wall: float) -> tuple[dict[str, float], int]:
@@ -259,7 +277,10 @@ def _breakdown(config: RunConfig, clean_wall: float) -> tuple[dict[str, float], 
         master._fmt_row = saved_fmt
         master.PreviewEstimator = saved_est
     n = result.samples
-    out = {k: v / n * 1e6 for k, v in timers.t.items()}
+    # each part less what its timer added inside the measurement; the master's own work is
+    # what the clean (untimed) run spent beyond the parts (clamped at 0 on a noisy machine)
+    over = _Timers.inner_overhead()
+    out = {k: max(0.0, v - timers.n[k] * over) / n * 1e6 for k, v in timers.t.items()}
     timed = sum(v for k, v in out.items() if k != "master")
     out["master"] = max(0.0, clean_wall / n * 1e6 - timed)
     return {k: round(v, 2) for k, v in out.items()}, n
@@ -527,14 +548,14 @@ def _scaling(opts: BenchOptions) -> dict[str, Any]:
     out: dict[str, Any] = {"scaling_speed_mm_s": opts.scaling_speed * 1e3}
     rows = []
     for d in opts.durations:
-        wall, n, _, _ = _timed_run(_config(d, speed=opts.scaling_speed))
+        wall, n, *_ = _timed_run(_config(d, speed=opts.scaling_speed))
         rows.append({"duration_s": d, "samples": n, "wall_s": round(wall, 4),
                      "us_per_sample": round(wall / n * 1e6, 1)})
     out["vs_duration"] = rows
     out["duration_linearity"] = rows[-1]["us_per_sample"] / rows[0]["us_per_sample"]
     rows = []
     for Np in opts.nps:
-        wall, n, _, _ = _timed_run(_config(opts.duration, Np=Np))
+        wall, n, *_ = _timed_run(_config(opts.duration, Np=Np))
         rows.append({"Np": Np, "samples": n, "wall_s": round(wall, 4),
                      "us_per_sample": round(wall / n * 1e6, 1)})
     out["vs_np"] = rows
@@ -565,14 +586,16 @@ def bench(opts: BenchOptions | None = None, log: Callable[[str], None] | None = 
 
     say("physics floor: recording the run's physics inputs")
     calls, tcp_rec, n_rec = _record_run(config)
-    full, floor, steps = [], [], []
+    full, floor, steps, full_cpu, floor_cpu = [], [], [], [], []
     for i in range(opts.repeats):
         say(f"full run and replay {i + 1}/{opts.repeats}")
-        wall, n, setup, tcp_full = _timed_run(config)
+        wall, n, setup, tcp_full, cpu = _timed_run(config)
         full.append(wall)
-        w, s, tcp_rep = _replay(config, calls)
+        full_cpu.append(cpu)
+        w, s, tcp_rep, cpu = _replay(config, calls)
         floor.append(w)
         steps.append(s)
+        floor_cpu.append(cpu)
     T = config.T
     full_s, floor_s = min(full), min(floor)
     out.update({
@@ -581,6 +604,7 @@ def bench(opts: BenchOptions | None = None, log: Callable[[str], None] | None = 
         "step_only_s": round(min(steps), 4),
         "physics_steps": sum(1 for c in calls if c[0] == "stepSimulation"),
         "overhead_ratio": round(full_s / floor_s, 3),
+        "overhead_ratio_cpu": round(min(full_cpu) / min(floor_cpu), 3),
         "real_time_factor": round(n * T / full_s, 2),
         "full_us_per_sample": round(full_s / n * 1e6, 1),
         "floor_us_per_sample": round(floor_s / n * 1e6, 1),
@@ -591,6 +615,10 @@ def bench(opts: BenchOptions | None = None, log: Callable[[str], None] | None = 
     say("breakdown by part")
     bd, _ = _breakdown(config, full_s)
     out["breakdown_us_per_sample"] = bd
+    # for reference: the ratio if the penalty contact's evaluation counted as physics (it
+    # replaces pybullet's own contact, whose cost would be inside stepSimulation)
+    out["overhead_ratio_contact_as_physics"] = round(
+        full_s / (floor_s + bd["contact"] * n * 1e-6), 3)
 
     say("FMU against the Python controller")
     out.update({k: round(v, 3) for k, v in _fmu_vs_python(opts.fmu_samples).items()})
@@ -633,6 +661,8 @@ def format_table(res: dict[str, Any]) -> str:
     row("physics floor (replay), s", res["physics_floor_s"])
     row("full co-simulation, s", res["full_run_s"])
     row("overhead ratio (full / floor)", res["overhead_ratio"], key="overhead_ratio")
+    row("  the same in CPU time", res["overhead_ratio_cpu"])
+    row("  with the penalty contact counted as physics", res["overhead_ratio_contact_as_physics"])
     row("real-time factor (simulated / wall)", res["real_time_factor"])
     row("replay tcp deviation, m", res["replay_tcp_deviation_m"])
     lines.append("  per-sample breakdown of the full run (us):")
