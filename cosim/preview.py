@@ -29,23 +29,36 @@ def distance_to_polyline(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
     """Distance of each of ``points`` (N, 2) to the polyline through ``poly`` (M, 2), m."""
     if len(poly) == 1:
         return np.linalg.norm(points - poly[0], axis=1)
-    # per coordinate on (N, M-1) arrays: the fewest numpy calls for the few points of a sample
-    ax, ay = poly[:-1, 0], poly[:-1, 1]
-    abx, aby = poly[1:, 0] - ax, poly[1:, 1] - ay
-    L2 = abx * abx + aby * aby
+    return _distance_c(_as_complex(points), _as_complex(poly))
+
+
+def _as_complex(xy: np.ndarray) -> np.ndarray:
+    """(N, 2) float points as N complex numbers x + iy (a view when already contiguous)."""
+    return np.ascontiguousarray(xy, dtype=float).view(np.complex128)[:, 0]
+
+
+def _distance_c(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """:func:`distance_to_polyline` on complex points: the same arithmetic, in fewer numpy calls
+    (the real part of ``a * conj(b)`` is ``ax bx + ay by``; this runs every sample)."""
+    a = poly[:-1]
+    ab = poly[1:] - a
+    ab_c = ab.conj()
+    L2 = (ab * ab_c).real
     L2 = np.where(L2 > 0, L2, 1.0)
-    apx = points[:, 0:1] - ax
-    apy = points[:, 1:2] - ay
-    s = (apx * abx + apy * aby) / L2
+    ap = points[:, None] - a
+    s = (ap * ab_c).real / L2
     np.clip(s, 0.0, 1.0, out=s)
-    dx = apx - s * abx
-    dy = apy - s * aby
-    return np.sqrt((dx * dx + dy * dy).min(axis=1))
+    d = ap - s * ab
+    return np.sqrt((d * d.conj()).real.min(axis=1))
 
 
-def _unit_or(d: np.ndarray, fallback: np.ndarray) -> np.ndarray:
-    n = math.hypot(float(d[0]), float(d[1]))
+def _unit_or(d: complex, fallback: complex) -> complex:
+    n = math.hypot(d.real, d.imag)
     return d / n if n > 1e-12 else fallback
+
+
+#: 0, 1, ..., Np as floats, per Np (the look-ahead indices)
+_INDEX: dict[int, np.ndarray] = {}
 
 
 def previewed_force_errors(tcp: np.ndarray, t_hat: np.ndarray, spacing: float, Np: int,
@@ -70,25 +83,35 @@ def previewed_force_errors(tcp: np.ndarray, t_hat: np.ndarray, spacing: float, N
     if Np == 0 or len(edge) == 0:
         return np.zeros(Np)
     along = (edge - tcp) @ t_hat
-    poly = edge[np.argsort(along, kind="stable")]
+    # points as complex numbers x + iy from here on (same arithmetic, fewer numpy calls)
+    poly = _as_complex(edge[np.argsort(along, kind="stable")])
+    t_c = complex(float(t_hat[0]), float(t_hat[1]))
     # straight continuations beyond the measured ends, far enough for the roller to reach
     ext = 2.0 * radius + Np * spacing
     # each along the chord to the nearest point at least 1 µm away: the measured points lie on
     # the edge, so a short chord on one face is exact, while (nearly) coincident points, as the
     # sensor gives at rest, would aim it anywhere, and a long chord could span a corner
-    d0 = _end_direction(poly, 1e-6, t_hat)
-    d1 = -_end_direction(poly[::-1], 1e-6, -t_hat)
-    poly = np.concatenate([(poly[0] - ext * d0)[None], poly, (poly[-1] + ext * d1)[None]])
-    centres = tcp[None, :] + np.arange(Np + 1)[:, None] * spacing * t_hat[None, :]
-    gap = distance_to_polyline(centres, poly) - radius
+    d0 = _end_direction(poly, 1e-6, t_c)
+    d1 = -_end_direction(poly[::-1], 1e-6, -t_c)
+    poly = np.concatenate(((poly[0] - ext * d0,), poly, (poly[-1] + ext * d1,)))
+    index = _INDEX.get(Np)
+    if index is None:
+        index = _INDEX.setdefault(Np, np.arange(Np + 1, dtype=float))
+    centres = complex(float(tcp[0]), float(tcp[1])) + (index * spacing) * t_c
+    gap = _distance_c(centres, poly) - radius
     return Kt * (gap[0] - gap[1:])
 
 
-def _end_direction(poly: np.ndarray, min_chord: float, default: np.ndarray) -> np.ndarray:
-    """Unit vector from ``poly[0]`` to the first point at least ``min_chord`` away (else ``default``)."""
+def _end_direction(poly: np.ndarray, min_chord: float, default: complex) -> complex:
+    """Unit vector (complex) from ``poly[0]`` to the first point at least ``min_chord`` away
+    (else ``default``)."""
+    if len(poly) > 1:  # the next point, nearly always far enough: no array work
+        chord = complex(poly[1] - poly[0])
+        if math.hypot(chord.real, chord.imag) >= min_chord:
+            return _unit_or(chord, default)
     chord = poly[1:] - poly[0]
-    far = np.nonzero(np.hypot(chord[:, 0], chord[:, 1]) >= min_chord)[0]
-    return _unit_or(chord[far[0]], default) if far.size else default
+    far = np.nonzero(np.abs(chord) >= min_chord)[0]
+    return _unit_or(complex(chord[far[0]]), default) if far.size else default
 
 
 class PreviewEstimator:
@@ -142,5 +165,5 @@ class PreviewEstimator:
         trail = self._buf[self._lo:self._hi]
         keep = (trail - tcp) @ t_hat >= -2.0 * self.radius
         ahead = hits[1:] if finite[1:].all() else hits[1:][finite[1:]]
-        edge = np.vstack([trail[keep], ahead]) if keep.any() else np.vstack([under[None], ahead])
+        edge = np.concatenate((trail[keep] if keep.any() else under[None], ahead))
         return previewed_force_errors(tcp, t_hat, spacing, Np, edge, self.radius, self.Kt)
