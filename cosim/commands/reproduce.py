@@ -15,8 +15,9 @@ def add_parser(sub: argparse._SubParsersAction, name: str) -> None:
     p.add_argument("--out-dir", default="data", help="output folder (default data)")
     p.add_argument("--quick", action="store_true", help="short runs and a coarse sweep (for tests)")
     p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
-    p.add_argument("--seeds", type=int, default=1,
-                   help="noise seeds per sweep speed; a speed passes only if all do (default 1)")
+    p.add_argument("--seeds", type=int, default=None,
+                   help="noise seeds per sweep speed; a speed passes only if all do "
+                   "(default 5, with --quick 1)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address")
     p.add_argument("--world", choices=("bullet", "model"), default="bullet",
                    help="bullet: the pybullet PUMA 560 (default); model: the design model")
@@ -31,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
 
     summary = reproduce(args.out_dir, quick=args.quick, workers=args.workers, scheduler=args.scheduler,
                         base=RunConfig(world=args.world), progress=not args.no_progress,
-                        seeds=args.seeds)
+                        seeds=args.seeds or (1 if args.quick else 5))
     cols = ["contour", "controller", "rms_force_error_20mm_s_N", "peak_force_error_20mm_s_N",
             "max_speed_mm_s", "paper_max_speed_low_mm_s", "paper_max_speed_high_mm_s"]
     with pd.option_context("display.width", 200, "display.max_columns", 20, "display.precision", 3):
