@@ -238,7 +238,7 @@ class _Timers:
 
 
 def _breakdown(config: RunConfig, clean_wall: float) -> tuple[dict[str, float], int]:
-    """µs per sample by part; ``master`` is the clean run's time minus the timed parts."""
+    """µs per sample by part, scaled to the clean run; ``master`` is what lies between the parts."""
     import pybullet as pb
 
     import cosim.master as master
@@ -270,7 +270,9 @@ def _breakdown(config: RunConfig, clean_wall: float) -> tuple[dict[str, float], 
                 setattr(slave, name, timers.wrap("fmu", getattr(slave, name)))
             writer = AtomicCsvWriter(Path(tmp) / "run.csv", columns_for(config.Np))
             write = timers.wrap("recording", writer.write)
+            t0 = time.perf_counter()
             result = master.run_loop(config, pair, world, slave, write)
+            instrumented = time.perf_counter() - t0
             writer.abort()
     finally:
         pb.stepSimulation = saved_step
@@ -280,10 +282,12 @@ def _breakdown(config: RunConfig, clean_wall: float) -> tuple[dict[str, float], 
     # each part less what its timer added inside the measurement; the master's own work is
     # what the clean (untimed) run spent beyond the parts (clamped at 0 on a noisy machine)
     over = _Timers.inner_overhead()
-    out = {k: max(0.0, v - timers.n[k] * over) / n * 1e6 for k, v in timers.t.items()}
-    timed = sum(v for k, v in out.items() if k != "master")
-    out["master"] = max(0.0, clean_wall / n * 1e6 - timed)
-    return {k: round(v, 2) for k, v in out.items()}, n
+    out = {k: max(0.0, v - timers.n[k] * over) for k, v in timers.t.items()}
+    out["master"] = max(0.0, instrumented - sum(v for k, v in out.items() if k != "master"))
+    # the timers slow the whole run down (the parts and what lies between them alike): scale
+    # the instrumented figures to the clean run, so that the parts add up to its time
+    scale = clean_wall / sum(out.values())
+    return {k: round(v * scale / n * 1e6, 2) for k, v in out.items()}, n
 
 
 # --------------------------------------------------------------------------- 4, 5: the FMU
@@ -453,9 +457,12 @@ def _libcosim(path: str, T: float, samples: int) -> tuple[float, float]:
     for mode in ("native", "driven"):
         code = ("from cosim.bench import _libcosim_child; "
                 f"_libcosim_child({path!r}, {T!r}, {samples!r}, {mode!r})")
-        res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                             cwd=Path(__file__).resolve().parent.parent)
-        out.append(float(res.stdout.strip().splitlines()[-1]))
+        best = math.inf
+        for _ in range(3):  # libcosim's worker threads suffer most from a busy machine: best of 3
+            res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                 check=True, cwd=Path(__file__).resolve().parent.parent)
+            best = min(best, float(res.stdout.strip().splitlines()[-1]))
+        out.append(best)
     return out[0], out[1]
 
 
