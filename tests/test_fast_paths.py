@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pybullet as pb
 import pytest
@@ -93,3 +95,60 @@ def test_controller_plan_is_used_in_the_working_area():
         ctrl.set_setpoint(np.add(WORK_TCP, (0.001, 0.0, 0.0)))
         assert ctrl._plan is not None
         assert_allclose(q0, ik(wrist_from_tcp(tool_down_pose(WORK_TCP)), Q_WORK)[0], atol=1e-12)
+
+
+def _reference_update(trail: list, radius, Kt, tcp, t_hat, spacing, hits, fallback, max_trail):
+    """PreviewEstimator.update as first written: a deque of trail points, rebuilt every sample."""
+    from cosim.preview import previewed_force_errors
+
+    Np = hits.shape[0] - 1
+    under = hits[0] if np.all(np.isfinite(hits[0])) else fallback
+    if not trail or np.linalg.norm(under - trail[-1]) > 1e-7:
+        trail.append(np.array(under, float))
+        del trail[:-max_trail]
+    tr = np.array(trail)
+    keep = (tr - tcp) @ t_hat >= -2.0 * radius
+    ahead = hits[1:][np.all(np.isfinite(hits[1:]), axis=1)]
+    edge = np.vstack([tr[keep], ahead]) if keep.any() else np.vstack([under[None], ahead])
+    return previewed_force_errors(tcp, t_hat, spacing, Np, edge, radius, Kt)
+
+
+def test_preview_trail_buffer_keeps_the_newest_points_in_order():
+    from cosim.preview import PreviewEstimator
+
+    rng = np.random.default_rng(3)
+    est = PreviewEstimator(0.01, 13850.0, max_trail=7)
+    trail: list = []
+    t_hat = np.array([0.0, -1.0])
+    for k in range(60):  # several compactions of the buffer (every 7 appends)
+        tcp = np.array([0.45, -0.0005 * k])
+        hits = np.column_stack([np.full(4, 0.46), tcp[1] - 0.0005 * np.arange(4)])
+        hits = hits + rng.normal(0, 1e-5, hits.shape)
+        if k % 11 == 5:
+            hits[0] = np.nan  # the ray under the tool misses: the fallback stands in
+        if k % 13 == 4:
+            hits[2] = np.nan
+        fallback = tcp + np.array([0.0099, 0.0])
+        got = est.update(tcp, t_hat, 0.0005, hits, fallback)
+        want = _reference_update(trail, 0.01, 13850.0, tcp, t_hat, 0.0005, hits, fallback, 7)
+        assert_allclose(got, want, rtol=0, atol=1e-9)
+        assert_allclose(est._buf[est._lo:est._hi], np.array(trail), rtol=0, atol=0)
+
+
+def test_distance_to_polyline_equals_brute_force():
+    from cosim.preview import distance_to_polyline
+
+    rng = np.random.default_rng(4)
+    poly = np.cumsum(rng.normal(0, 1, (12, 2)), axis=0)
+    poly[5] = poly[4]  # a zero-length segment
+    pts = rng.normal(0, 3, (9, 2))
+    want = []
+    for p in pts:
+        best = np.inf
+        for a, b in itertools.pairwise(poly):
+            ab = b - a
+            s = 0.0 if not ab.any() else float(np.clip((p - a) @ ab / (ab @ ab), 0, 1))
+            best = min(best, float(np.hypot(*(p - a - s * ab))))
+        want.append(best)
+    assert_allclose(distance_to_polyline(pts, poly), want, rtol=1e-12, atol=1e-14)
+    assert_allclose(distance_to_polyline(pts, poly[:1]), np.hypot(*(pts - poly[0]).T))
