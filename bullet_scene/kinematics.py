@@ -251,7 +251,7 @@ def ik_config_batch(
     y1 = pz - _D1
     c = (x1 * x1 + y1 * y1 - _A2 * _A2 - _L3 * _L3) / (2.0 * _A2 * _L3)
     up = config.elbow_up if config.right else not config.elbow_up
-    acos_c = np.arccos(np.clip(c, -1.0, 1.0))
+    acos_c = np.arccos(np.minimum(np.maximum(c, -1.0), 1.0))
     phi = -acos_c if up else acos_c
     q3 = phi - _BETA
     q2 = np.arctan2(y1, x1) - np.arctan2(_L3 * np.sin(phi), _A2 + _L3 * np.cos(phi))
@@ -279,7 +279,9 @@ def ik_config_batch(
         q4 = np.arctan2(r12, r02)
         q6 = np.arctan2(r21, -r20)
     ok = (rho2 >= 0.0) & (np.abs(c) <= 1.0) & (np.abs(s5) >= 1e-12)
-    return np.stack([q1, q2, q3, q4, q5, q6], axis=1), ok
+    q = np.empty((len(p), 6))
+    q[:, 0], q[:, 1], q[:, 2], q[:, 3], q[:, 4], q[:, 5] = q1, q2, q3, q4, q5, q6
+    return q, ok
 
 
 def unwrap_chain(q: np.ndarray, q_ref: Any) -> np.ndarray:

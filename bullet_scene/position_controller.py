@@ -303,7 +303,11 @@ class CartesianPositionController:
         n = self.substeps_per_sample
         pts = np.empty((n + 1, 3))
         pts[0] = sp
-        np.matmul(self._basis, np.stack([r0, self.T * v0, r1, self.T * v1]), out=pts[1:])
+        ends = np.empty((4, 3))  # the Hermite segment's r0, T v0, r1, T v1
+        ends[0], ends[2] = r0, r1
+        np.multiply(v0, self.T, out=ends[1])
+        np.multiply(v1, self.T, out=ends[3])
+        np.matmul(self._basis, ends, out=pts[1:])
         pts -= self.robot.base_position
         pts += self._wrist_offset
         q, ok = ik_config_batch(pts, self._r06, self._config)
@@ -315,7 +319,7 @@ class CartesianPositionController:
         ref[:2] = q_prev
         ref[2:] = q[1:-1]
         k = np.rint((ref - q) / _TWO_PI)
-        np.cumsum(k[1:], axis=0, out=k[1:])
+        np.add.accumulate(k[1:], axis=0, out=k[1:])
         q += _TWO_PI * k
         bad = ~ok | ((q < _QLO) | (q > _QHI)).any(axis=1)
         if bad[0]:
