@@ -268,7 +268,7 @@ class Scene:
 
     def _xyz(self, xy: Sequence[float]) -> np.ndarray:
         v = np.asarray(xy, dtype=float).reshape(-1)
-        if v.size not in (2, 3) or not np.all(np.isfinite(v)):
+        if v.size not in (2, 3) or not np.isfinite(v).all():
             raise CosimError(f"tcp position must be 2 finite numbers (x, y) in m, got {xy!r}")
         return np.array([v[0], v[1], self.tcp_height])
 
