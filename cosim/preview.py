@@ -47,9 +47,9 @@ def _distance_c(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
     L2 = np.where(L2 > 0, L2, 1.0)
     ap = points[:, None] - a
     s = (ap * ab_c).real / L2
-    np.clip(s, 0.0, 1.0, out=s)
+    np.minimum(np.maximum(s, 0.0, out=s), 1.0, out=s)  # clip to [0, 1], without np.clip's wrapper
     d = ap - s * ab
-    return np.sqrt((d * d.conj()).real.min(axis=1))
+    return np.sqrt(np.minimum.reduce((d * d.conj()).real, axis=1))
 
 
 def _unit_or(d: complex, fallback: complex) -> complex:
@@ -84,7 +84,7 @@ def previewed_force_errors(tcp: np.ndarray, t_hat: np.ndarray, spacing: float, N
         return np.zeros(Np)
     along = (edge - tcp) @ t_hat
     # points as complex numbers x + iy from here on (same arithmetic, fewer numpy calls)
-    poly = _as_complex(edge[np.argsort(along, kind="stable")])
+    poly = _as_complex(edge[along.argsort(kind="stable")])
     t_c = complex(float(t_hat[0]), float(t_hat[1]))
     # straight continuations beyond the measured ends, far enough for the roller to reach
     ext = 2.0 * radius + Np * spacing
