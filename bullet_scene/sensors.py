@@ -282,8 +282,8 @@ class WristForceSensor:
         self.noise_std = float(noise_std)
         self.rng = np.random.default_rng(0) if rng is None else rng
         pb.enableJointForceTorqueSensor(body, joint, True, physicsClientId=client)
-        self._rot = self._child_rotation()
-        self._offset = np.zeros(3)
+        self._set_rotation(self._child_rotation())
+        self._set_offset(np.zeros(3))
 
     def _child_rotation(self) -> np.ndarray:
         pb = self._pb
@@ -291,19 +291,35 @@ class WristForceSensor:
                              physicsClientId=self.client)
         return np.asarray(pb.getMatrixFromQuaternion(st[5]), dtype=float).reshape(3, 3)
 
+    # the rotation and the tare also as plain floats: the reading runs every sample, where a
+    # 3x3 product and two array operations cost more than the nine products themselves
+    def _set_rotation(self, rot: np.ndarray) -> None:
+        self._rot = rot
+        self._rot_rows = tuple(tuple(float(v) for v in row) for row in rot)
+
+    def _set_offset(self, offset: np.ndarray) -> None:
+        self._offset = offset
+        self._offset_f = tuple(float(v) for v in offset)
+
+    def _reaction(self) -> tuple[float, float, float]:
+        fx, fy, fz = self._pb.getJointState(self.body, self.joint, physicsClientId=self.client)[2][:3]
+        (a, b, c), (d, e, f), (g, h, i) = self._rot_rows
+        return a * fx + b * fy + c * fz, d * fx + e * fy + f * fz, g * fx + h * fy + i * fz
+
     def reaction_world(self) -> np.ndarray:
         """The raw reaction force (parent on child) in world axes, N (no tare, no noise)."""
-        fr = self._pb.getJointState(self.body, self.joint, physicsClientId=self.client)[2]
-        return self._rot @ np.asarray(fr[:3], dtype=float)
+        return np.array(self._reaction())
 
     def tare(self) -> None:
         """Take the current reading as zero (call at rest, in free space)."""
-        self._rot = self._child_rotation()
-        self._offset = self.reaction_world()
+        self._set_rotation(self._child_rotation())
+        self._set_offset(self.reaction_world())
 
     def force_world(self) -> np.ndarray:
         """Tared force of the workpiece on the tool, world axes ``(x, y, z)``, N, no noise."""
-        return -(self.reaction_world() - self._offset)
+        rx, ry, rz = self._reaction()
+        ox, oy, oz = self._offset_f
+        return np.array([-(rx - ox), -(ry - oy), -(rz - oz)])
 
     def read(self) -> np.ndarray:
         """Measured force in the tool frame's ``(x, y)`` (= world axes), N, with noise."""
