@@ -120,7 +120,8 @@ class PreviewEstimator:
     Parameters
     ----------
     radius : float
-        Roller radius, m: the trail is kept as far back as ``2 * radius``.
+        Roller radius, m: trail points farther than ``1.5 radius + Np spacing`` from the roller
+        centre are not used.
     Kt : float
         Contact stiffness, N/m.
     max_trail : int
@@ -163,7 +164,10 @@ class PreviewEstimator:
         if self._hi == self._lo or math.hypot(*(under - self._buf[self._hi - 1])) > 1e-7:
             self._append(under)
         trail = self._buf[self._lo:self._hi]
-        keep = (trail - tcp) @ t_hat >= -2.0 * self.radius
+        # only what the roller can reach from here to the last look-ahead centre: farther back the
+        # edge may turn so far (a small arc under a large roller) that the order along t breaks
+        rel = trail - tcp
+        keep = np.hypot(rel[:, 0], rel[:, 1]) <= 1.5 * self.radius + Np * spacing
         ahead = hits[1:] if finite[1:].all() else hits[1:][finite[1:]]
         edge = np.concatenate((trail[keep] if keep.any() else under[None], ahead))
         return previewed_force_errors(tcp, t_hat, spacing, Np, edge, self.radius, self.Kt)

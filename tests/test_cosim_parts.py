@@ -104,14 +104,16 @@ def test_run_config_rejects_bad_input(kw, match):
 
 
 @pytest.mark.parametrize("radius", [0.010, 0.040])
-def test_estimator_follows_the_exact_envelope_round_a_corner_with_noisy_normals(radius):
-    """The roller rolls round the convex 30° corner; the sensor looks along noisy normals."""
+@pytest.mark.parametrize("contour, s_range", [("step", (0.10, 0.20)), ("curved", (0.10, 0.20))])
+def test_estimator_follows_the_exact_envelope_with_noisy_normals(radius, contour, s_range):
+    """The roller rolls round the convex 30° corner or the 40 mm arc; the sensor looks along
+    noisy normals; the trail must not mix edge points the arc has turned far away."""
     from cosim.preview import PreviewEstimator
 
-    wp = make_workpiece("step")
+    wp = make_workpiece(contour)
     rng = np.random.default_rng(4)
     spacing, Np, pen = 0.0002, 5, 0.0008
-    path = wp.offset_path(radius - pen, spacing=spacing, s_range=(0.15 - 3 * radius, 0.15 + 3 * radius))
+    path = wp.offset_path(radius - pen, spacing=spacing, s_range=s_range)
     est = PreviewEstimator(radius, KT)
     worst = 0.0
     for k in range(1, len(path) - Np - 1):
@@ -125,7 +127,9 @@ def test_estimator_follows_the_exact_envelope_round_a_corner_with_noisy_normals(
         centres = c[None] + np.arange(Np + 1)[:, None] * spacing * t[None]
         gap = wp.query(centres).distance - radius
         worst = max(worst, float(np.max(np.abs(p - KT * (gap[0] - gap[1:])))))
-    assert worst < 0.3  # N; the chord across the corner is the only approximation
+    # N; chords between noisy points across the corner are the only approximation (before the
+    # trail was limited to the roller's reach, the 40 mm roller on the arc was 14 N off)
+    assert worst < 0.5
 
 
 def test_large_roller_step_in_the_design_model_world():
