@@ -634,6 +634,7 @@ def bench(opts: BenchOptions | None = None, log: Callable[[str], None] | None = 
     say("master (no physics) against libcosim")
     out.update({k: round(v, 3) for k, v in _master_vs_libcosim(opts.fmu_samples).items()})
 
+    out["sweep_speedup_2_workers"] = out["peak_rss_mb_60s"] = None  # (keys kept when skipped)
     if opts.include_sweep:
         say(f"sweep of {opts.sweep_runs} runs with 1 and 2 workers")
         out.update({k: (round(v, 3) if isinstance(v, float) else v)
@@ -683,7 +684,7 @@ def format_table(res: dict[str, Any]) -> str:
     row("libcosim step(n), us/sample", res["libcosim_us_per_sample"], "us")
     row("libcosim driven per sample, us/sample", res["libcosim_driven_us_per_sample"], "us")
     row("master / libcosim", res["master_vs_libcosim_ratio"], key="master_vs_libcosim_ratio")
-    if "sweep_speedup_2_workers" in res:
+    if res.get("sweep_speedup_2_workers") is not None:
         row(f"sweep of {res['sweep_runs']} runs, 1 worker, s", res["sweep_1_worker_s"])
         row(f"sweep of {res['sweep_runs']} runs, 2 workers, s", res["sweep_2_worker_s"])
         row("sweep speed-up with 2 workers", res["sweep_speedup_2_workers"],
@@ -695,7 +696,7 @@ def format_table(res: dict[str, Any]) -> str:
     row("cost per sample, longest / shortest", sc["duration_linearity"])
     for r in sc["vs_np"]:
         row(f"  Np = {r['Np']}: us/sample", r["us_per_sample"], "us")
-    if "peak_rss_mb_60s" in res:
+    if res.get("peak_rss_mb_60s") is not None:
         for r in res["peak_rss_mb"]:
             row(f"  peak RSS, {r['duration_s']:g} s run, MB", r["mb"], "MB")
         row("peak RSS growth, MB per simulated minute", res["rss_growth_mb_per_min"], "MB")

@@ -52,6 +52,13 @@ def test_bench_figures_are_sane(quick_json):
     assert "overhead ratio" in format_table(r)
 
 
+def test_bench_keys_stay_when_parts_are_skipped(capsys):
+    assert main(["bench", "--json", "--quick", "--no-sweep", "--no-memory"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["sweep_speedup_2_workers"] is None and r["peak_rss_mb_60s"] is None
+    assert r["overhead_ratio"] > 0
+
+
 def test_bench_rejects_bad_options(capsys):
     assert main(["bench", "--quick", "--duration", "0"]) == 2
     assert "--duration" in capsys.readouterr().err
