@@ -42,9 +42,8 @@ def force_error_figure(tables: dict[str, pd.DataFrame], title: str, f_d: float) 
         ax.axhline(b - f_d, color="grey", ls="--", lw=0.8)
     ax.set_ylabel("force error, N")
     ax.set_title(title)
-    ax.legend(loc="lower right", fontsize=8)
-    ax.text(0.01, 0.03, "thin: measured (noisy) · dashed: band [9.5, 13.0] N", transform=ax.transAxes,
-            va="bottom", fontsize=7, color="grey")
+    ax.legend(loc="lower right", fontsize=8, title="thin: measured (noisy); dashed: band [9.5, 13.0] N",
+              title_fontsize=7, framealpha=0.9)
     ax2.set_ylabel("path offset, mm")
     ax2.set_xlabel("time since the start of following, s")
     fig.tight_layout()
