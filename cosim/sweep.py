@@ -23,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -94,12 +95,24 @@ def run_summary(config_dict: dict[str, Any]) -> dict[str, Any]:
     return execute(RunConfig(**config_dict)).summary
 
 
+#: thread counts of the BLAS / OpenMP runtimes numpy and scipy load. A run's matrices are
+#: tiny, but OpenBLAS's worker threads spin after each call: in a pool of one process per
+#: core they take the cores from the other runs (measured: 2 workers on 2 cores 1.2-1.3x the
+#: throughput of one, 1.8-2.0x with one BLAS thread per worker)
+BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
 class _Pool:
-    """Local processes or a Dask cluster behind one ``submit`` / ``close`` interface."""
+    """Local processes or a Dask cluster behind one ``submit`` / ``close`` interface.
+
+    Local worker processes start with one BLAS thread each (:data:`BLAS_THREAD_VARS`, unless
+    the user has set them): the environment they inherit is set while the pool lives.
+    """
 
     def __init__(self, workers: int, scheduler: str | None) -> None:
         self._client = None
         self._pool = None
+        self._saved_env: dict[str, str | None] = {}
         if scheduler:
             try:
                 from distributed import Client
@@ -113,6 +126,9 @@ class _Pool:
         elif workers > 1:
             import multiprocessing
 
+            self._saved_env = {v: os.environ.get(v) for v in BLAS_THREAD_VARS}
+            for v in BLAS_THREAD_VARS:
+                os.environ.setdefault(v, "1")
             self._pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
 
     def map_unordered(self, fn: Callable[[dict], dict], args: list[dict]) -> Iterator[tuple[int, dict]]:
@@ -136,6 +152,12 @@ class _Pool:
             self._client.close()
         if self._pool is not None:
             self._pool.shutdown(cancel_futures=True)
+        for v, old in self._saved_env.items():
+            if old is None:
+                os.environ.pop(v, None)
+            else:
+                os.environ[v] = old
+        self._saved_env = {}
 
 
 def _grid(lo: float, hi: float, step: float) -> list[float]:

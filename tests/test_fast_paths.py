@@ -152,3 +152,20 @@ def test_distance_to_polyline_equals_brute_force():
         want.append(best)
     assert_allclose(distance_to_polyline(pts, poly), want, rtol=1e-12, atol=1e-14)
     assert_allclose(distance_to_polyline(pts, poly[:1]), np.hypot(*(pts - poly[0]).T))
+
+
+def test_sweep_workers_run_with_one_blas_thread(monkeypatch):
+    import os
+
+    from cosim.sweep import BLAS_THREAD_VARS, _Pool
+
+    for v in BLAS_THREAD_VARS:
+        monkeypatch.delenv(v, raising=False)
+    monkeypatch.setenv("MKL_NUM_THREADS", "3")  # a user's own setting is kept
+    pool = _Pool(2, None)
+    try:
+        got = dict(pool.map_unordered(os.getenv, list(BLAS_THREAD_VARS)))
+    finally:
+        pool.close()
+    assert [got[i] for i in range(3)] == ["1", "1", "3"]
+    assert "OPENBLAS_NUM_THREADS" not in os.environ and os.environ["MKL_NUM_THREADS"] == "3"
