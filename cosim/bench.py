@@ -511,8 +511,23 @@ def _warm_worker(config_dict: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _cpu_timed_run(config_dict: dict[str, Any]) -> float:
+    """A sweep task (:func:`cosim.sweep.run_summary`) that returns the CPU seconds it used."""
+    from cosim.sweep import run_summary
+
+    c0 = time.process_time()
+    run_summary(config_dict)
+    return time.process_time() - c0
+
+
 def _sweep_speedup(runs: int, duration: float) -> dict[str, float]:
-    from cosim.sweep import _Pool, run_summary
+    """Throughput of the sweep's pool with 1 and 2 workers, and the CPU share the runs got.
+
+    ``sweep_N_worker_cpu_share`` is the runs' CPU time over N x the wall time: near 1 on an
+    otherwise idle machine; below it, other processes took the cores and the speed-up says
+    more about the machine than about the sweep.
+    """
+    from cosim.sweep import _Pool
 
     configs = [_config(duration, speed=round(0.010 + 0.002 * i, 6)).to_dict() for i in range(runs)]
     out: dict[str, float] = {}
@@ -524,9 +539,10 @@ def _sweep_speedup(runs: int, duration: float) -> dict[str, float]:
             for _ in pool.map_unordered(_warm_worker, [_config(0.05).to_dict()] * workers):
                 pass
             t0 = time.perf_counter()
-            for _ in pool.map_unordered(run_summary, configs):
-                pass
-            out[f"sweep_{workers}_worker_s"] = time.perf_counter() - t0
+            cpu = sum(c for _, c in pool.map_unordered(_cpu_timed_run, configs))
+            wall = time.perf_counter() - t0
+            out[f"sweep_{workers}_worker_s"] = wall
+            out[f"sweep_{workers}_worker_cpu_share"] = cpu / (workers * wall)
         finally:
             pool.close()
     out["sweep_speedup_2_workers"] = out["sweep_1_worker_s"] / out["sweep_2_worker_s"]
@@ -555,14 +571,15 @@ def _scaling(opts: BenchOptions) -> dict[str, Any]:
     out: dict[str, Any] = {"scaling_speed_mm_s": opts.scaling_speed * 1e3}
     rows = []
     for d in opts.durations:
-        wall, n, *_ = _timed_run(_config(d, speed=opts.scaling_speed))
+        wall, n, *_ = min((_timed_run(_config(d, speed=opts.scaling_speed)) for _ in range(2)),
+                          key=lambda r: r[0])
         rows.append({"duration_s": d, "samples": n, "wall_s": round(wall, 4),
                      "us_per_sample": round(wall / n * 1e6, 1)})
     out["vs_duration"] = rows
     out["duration_linearity"] = rows[-1]["us_per_sample"] / rows[0]["us_per_sample"]
     rows = []
     for Np in opts.nps:
-        wall, n, *_ = _timed_run(_config(opts.duration, Np=Np))
+        wall, n, *_ = min((_timed_run(_config(opts.duration, Np=Np)) for _ in range(2)), key=lambda r: r[0])
         rows.append({"Np": Np, "samples": n, "wall_s": round(wall, 4),
                      "us_per_sample": round(wall / n * 1e6, 1)})
     out["vs_np"] = rows
@@ -689,6 +706,8 @@ def format_table(res: dict[str, Any]) -> str:
         row(f"sweep of {res['sweep_runs']} runs, 2 workers, s", res["sweep_2_worker_s"])
         row("sweep speed-up with 2 workers", res["sweep_speedup_2_workers"],
             key="sweep_speedup_2_workers")
+        row("  CPU share the runs got, 1 / 2 workers",
+            f"{res['sweep_1_worker_cpu_share']:.2f} / {res['sweep_2_worker_cpu_share']:.2f}")
     sc = res["scaling"]
     for r in sc["vs_duration"]:
         row(f"  {r['duration_s']:g} s at {sc['scaling_speed_mm_s']:g} mm/s: us/sample",
