@@ -450,8 +450,10 @@ def _master_vs_libcosim(samples: int) -> dict[str, float]:
 def _libcosim(path: str, T: float, samples: int) -> tuple[float, float]:
     """libcosim's per-sample cost: ``step(n)`` natively, and driven sample by sample.
 
-    Each in a fresh process: in one process, libcosim executions created after others were
-    destroyed step 5-10x slower (measured here with libcosimpy 0.0.6), which would flatter us.
+    Each in a fresh process pinned to one CPU: in one process, libcosim executions created
+    after others were destroyed step 5-10x slower (measured here with libcosimpy 0.0.6), and
+    spread over two CPUs its hand-over to a worker thread per step cost ~50 us; either would
+    flatter us.
     """
     out = []
     for mode in ("native", "driven"):
@@ -476,6 +478,10 @@ def _libcosim_child(path: str, T: float, samples: int, mode: str) -> None:
     from libcosimpy.CosimSlave import CosimLocalSlave
 
     log_output_level(CosimLogLevel.WARNING)
+    if hasattr(os, "sched_setaffinity"):
+        # libcosim hands every step to a worker thread; on this VM waking an idle second CPU
+        # for it made a step cost ~50 us instead of ~3 us. One CPU: libcosim at its best
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     vr = {v.name: v.valueReference for v in read_model_description(path).modelVariables}
     Np = sum(1 for n in vr if n.startswith("preview["))
     inputs = [vr["f_n"]] + [vr[f"preview[{i}]"] for i in range(1, Np + 1)]
