@@ -518,12 +518,13 @@ def _warm_worker(config_dict: dict[str, Any]) -> dict[str, Any]:
 
 
 def _cpu_timed_run(config_dict: dict[str, Any]) -> float:
-    """A sweep task (:func:`cosim.sweep.run_summary`) that returns the CPU seconds it used."""
+    """A sweep task (:func:`cosim.sweep.run_summary`) that returns the CPU seconds its thread
+    used (not the process's: idle BLAS threads spin and would count)."""
     from cosim.sweep import run_summary
 
-    c0 = time.process_time()
+    c0 = time.thread_time()
     run_summary(config_dict)
-    return time.process_time() - c0
+    return time.thread_time() - c0
 
 
 def _sweep_speedup(runs: int, duration: float) -> dict[str, float]:

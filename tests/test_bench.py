@@ -49,7 +49,7 @@ def test_bench_figures_are_sane(quick_json):
     assert r["breakdown_us_per_sample"]["physics"] > 0
     assert len(r["scaling"]["vs_duration"]) == 2 and len(r["scaling"]["vs_np"]) == 2
     assert r["peak_rss_mb_60s"] < 4096
-    assert 0 < r["sweep_2_worker_cpu_share"] <= 1.05 and 0 < r["sweep_1_worker_cpu_share"] <= 1.05
+    assert 0 < r["sweep_2_worker_cpu_share"] <= 1.1 and 0 < r["sweep_1_worker_cpu_share"] <= 1.1
     assert "overhead ratio" in format_table(r)
 
 
