@@ -532,7 +532,9 @@ def _sweep_speedup(runs: int, duration: float) -> dict[str, float]:
 
     ``sweep_N_worker_cpu_share`` is the runs' CPU time over N x the wall time: near 1 on an
     otherwise idle machine; below it, other processes took the cores and the speed-up says
-    more about the machine than about the sweep.
+    more about the machine than about the sweep. ``sweep_N_worker_cpu_s`` is the runs' CPU
+    time: more with 2 workers than with 1 means the runs slow each other down (shared cache,
+    memory bandwidth, or two vCPUs on one physical core).
     """
     from cosim.sweep import _Pool
 
@@ -549,6 +551,7 @@ def _sweep_speedup(runs: int, duration: float) -> dict[str, float]:
             cpu = sum(c for _, c in pool.map_unordered(_cpu_timed_run, configs))
             wall = time.perf_counter() - t0
             out[f"sweep_{workers}_worker_s"] = wall
+            out[f"sweep_{workers}_worker_cpu_s"] = cpu
             out[f"sweep_{workers}_worker_cpu_share"] = cpu / (workers * wall)
         finally:
             pool.close()
@@ -715,6 +718,8 @@ def format_table(res: dict[str, Any]) -> str:
             key="sweep_speedup_2_workers")
         row("  CPU share the runs got, 1 / 2 workers",
             f"{res['sweep_1_worker_cpu_share']:.2f} / {res['sweep_2_worker_cpu_share']:.2f}")
+        row("  the runs' CPU time, 1 / 2 workers, s",
+            f"{res['sweep_1_worker_cpu_s']:.2f} / {res['sweep_2_worker_cpu_s']:.2f}")
     sc = res["scaling"]
     for r in sc["vs_duration"]:
         row(f"  {r['duration_s']:g} s at {sc['scaling_speed_mm_s']:g} mm/s: us/sample",
