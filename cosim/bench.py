@@ -224,17 +224,25 @@ class _Timers:
         return timed
 
     @staticmethod
-    def inner_overhead(calls: int = 20_000) -> float:
-        """Seconds a timed call adds inside its own measurement (wrapping a no-op)."""
+    def overheads(calls: int = 20_000) -> tuple[float, float]:
+        """Seconds a timed call adds inside its own measurement, and in all (wrapping a no-op)."""
         probe = _Timers()
-        noop = probe.wrap("master", lambda *a, **k: None)
-        best = math.inf
+        raw = lambda *a, **k: None  # noqa: E731
+        noop = probe.wrap("master", raw)
+        inner = total = math.inf
+        perf = time.perf_counter
         for _ in range(3):
             probe.t["master"] = 0.0
+            t0 = perf()
             for _ in range(calls):
                 noop(1, x=2)
-            best = min(best, probe.t["master"] / calls)
-        return best
+            t1 = perf()
+            for _ in range(calls):
+                raw(1, x=2)
+            t2 = perf()
+            inner = min(inner, probe.t["master"] / calls)
+            total = min(total, ((t1 - t0) - (t2 - t1)) / calls)
+        return inner, max(total, inner)
 
 
 def _breakdown(config: RunConfig, clean_wall: float) -> tuple[dict[str, float], int]:
@@ -281,9 +289,11 @@ def _breakdown(config: RunConfig, clean_wall: float) -> tuple[dict[str, float], 
     n = result.samples
     # each part less what its timer added inside the measurement; the master's own work is
     # what the clean (untimed) run spent beyond the parts (clamped at 0 on a noisy machine)
-    over = _Timers.inner_overhead()
-    out = {k: max(0.0, v - timers.n[k] * over) for k, v in timers.t.items()}
-    out["master"] = max(0.0, instrumented - sum(v for k, v in out.items() if k != "master"))
+    inner, total = _Timers.overheads()
+    out = {k: max(0.0, v - timers.n[k] * inner) for k, v in timers.t.items()}
+    # what lies between the parts, less the timers' own cost outside their measurements
+    outside = (total - inner) * sum(timers.n.values())
+    out["master"] = max(0.0, instrumented - outside - sum(v for k, v in out.items() if k != "master"))
     # the timers slow the whole run down (the parts and what lies between them alike): scale
     # the instrumented figures to the clean run, so that the parts add up to its time
     scale = clean_wall / sum(out.values())
