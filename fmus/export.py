@@ -100,7 +100,7 @@ def export_fmu(design: PreviewDesign | LinearDesign, fmi_version: int, path: str
     """Export ``design`` as a co-simulation FMU at ``path`` (written atomically).
 
     The preview FMU computes eqs. (13)-(16) once per sample, the linear FMU eq. (21); see
-    ``docs/using-the-fmu.md`` for the variables and the time semantics.
+    the README section "Using the FMU in other tools" for the variables and the time semantics.
 
     Parameters
     ----------

@@ -20,7 +20,7 @@ def add_parser(sub: argparse._SubParsersAction, name: str) -> None:
         description="Export the preview controller (eqs. 13-16, model identifier "
         "PreviewForceController) or the linear controller (eq. 21, LinearForceController) as a "
         "complete co-simulation FMU: modelDescription.xml, C sources (rebuildable with "
-        "'fmpy compile') and the binary for this platform. See docs/using-the-fmu.md.",
+        "'fmpy compile') and the binary for this platform. See the README, 'Using the FMU in other tools'.",
     )
     p.add_argument("--controller", choices=("preview", "linear"), default="preview",
                    help="which controller (default preview)")
