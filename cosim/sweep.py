@@ -14,12 +14,13 @@ the band (sweep runs stop at the first sample outside it). The result per case i
 passing speed found, with the resolution stated (the true limit lies in
 ``[max_speed, max_speed + resolution)``). Runs execute on a local process
 pool by default or on a Dask cluster (``scheduler`` address). Every finished run's summary is
-kept in ``cache_dir`` under a hash of its configuration, so an interrupted sweep resumes
-without redoing them.
+kept in ``cache_dir`` under a hash of its configuration and of the project's source code, so
+an interrupted sweep resumes without redoing them, and a changed program does not reuse them.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -82,9 +83,22 @@ def passes(summary: dict) -> bool:
     return bool(summary.get("completed")) and summary.get("fraction_outside_band", 1.0) == 0.0
 
 
+@functools.cache
+def code_fingerprint() -> str:
+    """Hash of the project's source files: a cached run is reused only by the same code."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for pkg in ("controllers", "fmus", "bullet_scene", "cosim"):
+        for f in sorted((root / pkg).rglob("*")):
+            if f.suffix in (".py", ".c", ".h") and f.is_file():
+                h.update(f.relative_to(root).as_posix().encode())
+                h.update(f.read_bytes())
+    return h.hexdigest()
+
+
 def config_key(config: RunConfig) -> str:
-    """Cache key of a run configuration."""
-    text = json.dumps(config.to_dict(), sort_keys=True, default=str)
+    """Cache key of a run: its configuration and the code that runs it."""
+    text = json.dumps(config.to_dict(), sort_keys=True, default=str) + code_fingerprint()
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
