@@ -48,11 +48,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from bullet_scene.workpieces import Workpiece, _Arc, _Segment
+from controllers.paper import PAPER_KT
 
 __all__ = ["KT_PAPER", "BulletContact", "Contact", "ContactState", "EdgeContact"]
 
 #: The paper's total contact stiffness K_t = 13.85 N/mm, in N/m.
-KT_PAPER: float = 13850.0
+KT_PAPER: float = PAPER_KT
 
 _SEG, _ARC, _VTX = 0, 1, 2
 

@@ -21,6 +21,7 @@ import numpy as np
 from controllers.errors import CosimError
 from controllers.kalman import NoiseModel, kalman_gain
 from controllers.linear import LeadLag, closed_loop_poles, design_lead_lag
+from controllers.paper import PAPER_KT
 from controllers.plant import ArmModel, StateSpace, plant_state_space
 from controllers.preview import PreviewGains, design_preview_gains
 
@@ -37,7 +38,7 @@ __all__ = [
 #: desired contact force, N: the middle of the paper's band [9.5, 13.0] N
 DEFAULT_FD = 11.25
 #: the paper's total contact stiffness, 13.85 N/mm in N/m
-DEFAULT_KT = 13850.0
+DEFAULT_KT = PAPER_KT
 
 Vector = tuple[float, ...]
 Matrix = tuple[tuple[float, ...], ...]

@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.kalman import PAPER_NOISE, NoiseModel
+from controllers.kalman import PAPER_NOISE
 from controllers.linear import LeadLag
 from controllers.plant import ArmModel, StateSpace, arm_from_zpk
 
 __all__ = [
     "PAPER_ARM",
     "PAPER_D",
+    "PAPER_KT",
     "PAPER_NOISE",
     "PAPER_NP",
     "PAPER_RHO",
@@ -67,7 +68,3 @@ def paper_state_space() -> StateSpace:
     Phi[:-1, 1:] = np.eye(n - 1)
     return StateSpace(Phi, PRINTED["Gamma"].copy(), PRINTED["H"].copy(), 0.0, PAPER_T)
 
-
-def paper_noise() -> NoiseModel:
-    """The noise model that reproduces eq. (19): q/r = 200 s^-2 (see controllers.kalman)."""
-    return PAPER_NOISE

@@ -26,7 +26,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -37,10 +36,9 @@ from cosim.config import BAND, RunConfig
 from cosim.fmu_slave import ControllerSlave
 from cosim.metrics import FollowMetrics
 from cosim.preview import PreviewEstimator
-from cosim.table import columns_for
 from cosim.world import World
 
-__all__ = ["RunResult", "run_loop"]
+__all__ = ["RunResult", "check_preview_inputs", "run_loop"]
 
 APPROACH, SETTLE, FOLLOW = 0, 1, 2
 PHASE_NAMES = ("approach", "settle", "follow")
@@ -65,6 +63,13 @@ def _fmt_row(values: list[float]) -> str:
     return ",".join([repr(float(v)) if isinstance(v, _FLOATS) else str(v) for v in values])
 
 
+def check_preview_inputs(slave: ControllerSlave, Np: int) -> None:
+    """Refuse an FMU whose preview inputs do not match the preview length asked for."""
+    if slave.Np not in (0, Np):
+        raise CosimError(f"the FMU {slave.path.name} has {slave.Np} preview inputs but Np = {Np} "
+                         f"was asked; use --np {slave.Np} or export an FMU for Np = {Np}")
+
+
 def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: ControllerSlave,
              write: Callable[[str], None] | None = None) -> RunResult:
     """Run the phases of one co-simulation; stream one table row per sample to ``write``."""
@@ -73,9 +78,7 @@ def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: Controlle
     r = world.roller_radius
     Kt, f_d = config.Kt, config.f_d
     Np = config.Np
-    if slave.Np not in (0, Np):
-        raise CosimError(f"the FMU has {slave.Np} preview inputs but Np = {Np} was asked; "
-                         f"use --np {slave.Np} or export an FMU for Np = {Np}")
+    check_preview_inputs(slave, Np)
     uses_preview = slave.Np > 0
     s_stop = wp.landmarks.get("end", wp.length) - config.end_margin
     if config.stop_s is not None:
@@ -109,6 +112,7 @@ def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: Controlle
     lost = 0
     end_reason = ""
     completed = False
+    left_band = False
     zeros = [0.0] * Np
     while True:
         t = t0 + k * T
@@ -150,7 +154,7 @@ def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: Controlle
                 end_reason = f"force limit exceeded ({fmag:.1f} N > {config.force_limit:g} N)"
         if phase == FOLLOW and not end_reason:
             if config.stop_outside_band and not (BAND[0] <= ftrue_mag <= BAND[1]):
-                end_reason = f"force left the band ({ftrue_mag:.2f} N)"
+                end_reason, left_band = f"force left the band ({ftrue_mag:.2f} N)", True
             elif s_now >= s_stop:
                 end_reason, completed = "end of contour", True
             elif follow_limit is not None and k_phase >= follow_limit:
@@ -183,7 +187,7 @@ def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: Controlle
 
         # ---- record
         err_n = math.atan2(n_true[0] * n_hat[1] - n_true[1] * n_hat[0], float(n_true @ n_hat))
-        if phase == FOLLOW and (not end_reason or end_reason.startswith("force left")):
+        if phase == FOLLOW and (not end_reason or left_band):
             metrics.add(ftrue_mag, e, dist - track_ref, s_now)
         if write is not None:
             write(_fmt_row([
@@ -211,12 +215,3 @@ def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: Controlle
                     "ended_early": not completed, "samples": k + 1})
     return RunResult(end_reason, completed, k + 1, summary)
 
-
-def table_header(Np: int) -> list[str]:
-    """Column names of the run table."""
-    return columns_for(Np)
-
-
-def default_out_dir() -> Path:
-    """Where ``cosim run`` writes when no ``--out`` is given."""
-    return Path("data") / "runs"

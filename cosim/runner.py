@@ -9,14 +9,13 @@ from importlib import metadata
 from pathlib import Path
 
 from bullet_scene.workpieces import make_workpiece
-from controllers.errors import CosimError
 from controllers.plant import ArmModel
 from controllers.presets import DesignPair, design_pair
 from cosim.atomic import write_json_atomic
 from cosim.config import RunConfig
 from cosim.designs import load_plant_file
 from cosim.fmu_slave import ControllerSlave
-from cosim.master import RunResult, run_loop
+from cosim.master import RunResult, check_preview_inputs, run_loop
 from cosim.table import AtomicCsvWriter, columns_for
 from cosim.world import ModelWorld, World
 
@@ -80,31 +79,27 @@ def execute(config: RunConfig, out: str | Path | None = None) -> RunResult:
     fmu = fmu_for(config, pair)
     fmu_hash = hashlib.sha256(fmu.read_bytes()).hexdigest()
     slave = ControllerSlave(fmu)
-    if slave.Np not in (0, config.Np):
-        slave.terminate()
-        raise CosimError(f"the FMU {fmu.name} has {slave.Np} preview inputs but Np = {config.Np}: "
-                         f"use --np {slave.Np}")
-    world = make_world(config, pair.arm)
-    writer = None
     try:
-        if out is not None:
-            writer = AtomicCsvWriter(out, columns_for(config.Np))
-        result = run_loop(config, pair, world, slave, writer.write if writer else None)
-        if writer is not None:
-            path = writer.commit()
-            design = pair.preview if slave.Np else pair.linear
-            write_json_atomic(sidecar_path(path), {
-                "config": config.to_dict(),
-                "design": json.loads(design.to_json()),
-                "fmu": {"path": str(fmu), "sha256": fmu_hash, "model": slave.model_name,
-                        "fmi_version": slave.fmi_version, "preview_inputs": slave.Np},
-                "versions": _versions(),
-                "summary": result.summary,
-                "columns": columns_for(config.Np),
-            })
-        return result
+        check_preview_inputs(slave, config.Np)  # before the world is built
+        world = make_world(config, pair.arm)
+        try:
+            if out is None:
+                return run_loop(config, pair, world, slave)
+            with AtomicCsvWriter(out, columns_for(config.Np)) as writer:
+                result = run_loop(config, pair, world, slave, writer.write)
+                path = writer.commit()
+                design = pair.preview if slave.Np else pair.linear
+                write_json_atomic(sidecar_path(path), {
+                    "config": config.to_dict(),
+                    "design": json.loads(design.to_json()),
+                    "fmu": {"path": str(fmu), "sha256": fmu_hash, "model": slave.model_name,
+                            "fmi_version": slave.fmi_version, "preview_inputs": slave.Np},
+                    "versions": _versions(),
+                    "summary": result.summary,
+                    "columns": columns_for(config.Np),
+                })
+            return result
+        finally:
+            world.close()
     finally:
-        if writer is not None and not writer._committed:
-            writer.abort()
-        world.close()
         slave.terminate()
