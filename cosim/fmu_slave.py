@@ -150,14 +150,6 @@ class ControllerSlave:
             self._step(self._comp, t, h, 1, ctypes.byref(self._evt), ctypes.byref(self._term),
                        ctypes.byref(self._early), ctypes.byref(self._last))
 
-    def get_real(self, names: list[str]) -> list[float]:
-        """Read any Float64 variables by name (slow path, for logging and tests)."""
-        md = fmpy.read_model_description(str(self.path))
-        vrs = {v.name: v.valueReference for v in md.modelVariables}
-        if self.fmi_version == 2:
-            return self._fmu.getReal([vrs[n] for n in names])
-        return self._fmu.getFloat64([vrs[n] for n in names])
-
     def terminate(self) -> None:
         """Terminate and free the instance, and delete the extracted files."""
         try:

@@ -211,7 +211,7 @@ def sweep(cases: Sequence[SweepCase], *, lo: float = 5.0, hi: float = 150.0, ste
             if lo_pass is not None and first_fail is not None:
                 brackets[i] = (lo_pass, first_fail)
         while brackets:
-            jobs = []
+            jobs, open_cases = [], []
             for i, (a, b) in list(brackets.items()):
                 if b - a <= resolution + 1e-9:
                     del brackets[i]
@@ -219,11 +219,11 @@ def sweep(cases: Sequence[SweepCase], *, lo: float = 5.0, hi: float = 150.0, ste
                 # midpoints on the resolution grid, so the final bracket is one resolution wide
                 mid = a + max(1, round((b - a) / resolution / 2)) * resolution
                 jobs.append((results[i], round(min(mid, b - resolution), 6)))
+                open_cases.append(i)
             if not jobs:
                 break
             _run_round(pool, jobs, cache, bar, task, seeds)
-            for r, v in jobs:
-                i = results.index(r)
+            for i, (r, v) in zip(open_cases, jobs, strict=True):
                 a, b = brackets[i]
                 if passes(r.runs[v]):
                     brackets[i] = (v, b)
@@ -270,27 +270,25 @@ def _run_round(pool: _Pool, jobs: list[tuple[SweepResult, float]], cache: Path |
     from cosim.atomic import write_json_atomic
 
     todo = []
-    got: dict[tuple[int, float], list[dict | None]] = {}
+    got: list[list[dict | None]] = [[None] * seeds for _ in jobs]
     bar.total += len(jobs) * seeds
     bar.refresh()
     for j, (r, v) in enumerate(jobs):
-        got[j, v] = [None] * seeds
         for k in range(seeds):
             cfg = r.case.base.with_(speed=v * 1e-3, stop_outside_band=True, seed=r.case.base.seed + k)
             path = cache / f"{config_key(cfg)}.json" if cache is not None else None
             if path is not None and path.is_file():
-                got[j, v][k] = json.loads(path.read_text())["summary"]
+                got[j][k] = json.loads(path.read_text())["summary"]
                 bar.update(1)
             else:
                 todo.append((j, v, k, cfg, path))
     for i, summary in pool.map_unordered(task, [t[3].to_dict() for t in todo]):
         j, v, k, cfg, path = todo[i]
-        got[j, v][k] = summary
+        got[j][k] = summary
         if path is not None:
             write_json_atomic(path, {"config": cfg.to_dict(), "summary": summary})
         bar.update(1)
-    for j, (r, v) in enumerate(jobs):
-        runs = got[j, v]
+    for (r, v), runs in zip(jobs, got, strict=True):
         failed = [s for s in runs if s is not None and not passes(s)]
         summary = dict(failed[0] if failed else runs[0])
         summary["seeds_run"] = seeds
