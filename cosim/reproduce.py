@@ -90,16 +90,14 @@ def reproduce(out_dir: str | Path = "data", *, quick: bool = False, workers: int
         tables[task, ctrl] = load(path)
         summaries[task, ctrl] = res.summary
     cases = [SweepCase(_base(t, c, preset, base)) for t, c in jobs]
-    results = sweep(cases, lo=preset.lo, hi=preset.hi, step=preset.step,
-                    resolution=preset.resolution, workers=workers, scheduler=scheduler,
-                    cache_dir=out / "sweep-cache", progress=progress, seeds=seeds)
-    sweep_df = pd.DataFrame([r.row() for r in results])
-    write_csv_atomic(sweep_df, out / "sweep.csv")
-    # sensitivity: the same sweeps with the contact normal taken from a low-passed force
+    # and, for sensitivity, the same cases with the contact normal from a low-passed force;
+    # one sweep for both keeps the workers busy across the two sets
     nf_cases = [SweepCase(c.base.with_(normal_filter=NORMAL_FILTER)) for c in cases]
-    nf_results = sweep(nf_cases, lo=preset.lo, hi=preset.hi, step=preset.step,
-                       resolution=preset.resolution, workers=workers, scheduler=scheduler,
-                       cache_dir=out / "sweep-cache", progress=progress, seeds=seeds)
+    both = sweep(cases + nf_cases, lo=preset.lo, hi=preset.hi, step=preset.step,
+                 resolution=preset.resolution, workers=workers, scheduler=scheduler,
+                 cache_dir=out / "sweep-cache", progress=progress, seeds=seeds)
+    results, nf_results = both[:len(cases)], both[len(cases):]
+    write_csv_atomic(pd.DataFrame([r.row() for r in results]), out / "sweep.csv")
     nf_df = pd.DataFrame([{**r.row(), "normal_filter_s": NORMAL_FILTER} for r in nf_results])
     write_csv_atomic(nf_df, out / "sweep_normal_filter.csv")
     rows = []
@@ -125,8 +123,8 @@ def reproduce(out_dir: str | Path = "data", *, quick: bool = False, workers: int
         sim = summary[summary.contour == task].set_index("controller")["max_speed_mm_s"]
         summary.loc[summary.contour == task, "preview_over_linear_sim"] = (
             sim["preview"] / sim["linear"] if sim["linear"] else None)
-        lo_p, hi_p = PAPER_SPEEDS[task, "preview"][1], PAPER_SPEEDS[task, "linear"][1]
-        summary.loc[summary.contour == task, "preview_over_linear_paper"] = lo_p / hi_p
+        paper_preview, paper_linear = PAPER_SPEEDS[task, "preview"][1], PAPER_SPEEDS[task, "linear"][1]
+        summary.loc[summary.contour == task, "preview_over_linear_paper"] = paper_preview / paper_linear
     write_csv_atomic(summary, out / "summary.csv", float_format="%.6g")
     for task, (fname, title) in TASKS.items():
         fig = force_error_figure({c: tables[task, c] for c in controllers}, f"{title}, 20 mm/s",
