@@ -305,8 +305,13 @@ class EdgeContact:
         return ContactState(total, contacts, pen)
 
     def force(self, xy, velocity=(0.0, 0.0)) -> np.ndarray:
-        """Total force of the workpiece on the roller at ``xy``, ``(x, y)`` in N."""
-        return self.evaluate(xy, velocity).force
+        """Total force of the workpiece on the roller at ``xy``, ``(x, y)`` in N.
+
+        The sum of :meth:`forces` in contact order (what :meth:`evaluate` totals), without
+        building the per-contact records.
+        """
+        res = self.forces(float(xy[0]), float(xy[1]), float(velocity[0]), float(velocity[1]))
+        return np.array([sum(c[0] for c in res), sum(c[1] for c in res)])
 
 
 class BulletContact:

@@ -52,15 +52,10 @@ class BulletWorld:
         return self.scene.measured_force()
 
     def true_force(self) -> np.ndarray:
-        # Scene.true_force at the tcp read once per sample
-        scene = self.scene
-        model = scene.contact_model
-        p = self._tcp_now()
-        vx = vy = 0.0
-        if model.uses_velocity:
-            vx, vy = (float(c) for c in scene.tcp_velocity()[:2])
-        res = model.forces(float(p[0]), float(p[1]), vx, vy)
-        return np.array([sum(c[0] for c in res), sum(c[1] for c in res)])
+        # Scene.true_force, at the tcp read once per sample
+        model = self.scene.contact_model
+        v = self.scene.tcp_velocity()[:2] if model.uses_velocity else (0.0, 0.0)
+        return model.force(self._tcp_now()[:2], v)
 
     def tcp_xy(self) -> np.ndarray:
         return self._tcp_now()[:2]
