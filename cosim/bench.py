@@ -57,6 +57,13 @@ STATE_CALLS = (
     "applyExternalForce", "applyExternalTorque", "changeDynamics", "setPhysicsEngineParameter",
     "setGravity", "stepSimulation",
 )
+#: pybullet calls that read the state (sensing, the contact's input): the interface floor
+#: replays them too, results discarded
+QUERY_CALLS = ("getLinkState", "getLinkStates", "getJointState", "getJointStates", "rayTest",
+               "rayTestBatch", "getContactPoints", "getClosestPoints",
+               "getBasePositionAndOrientation", "getBaseVelocity")
+#: where a call takes its client id positionally (the penalty contact's per-step getLinkState)
+_CLIENT_POSITION = {"getLinkState": 4}
 #: the parts of the breakdown, µs per sample
 PARTS = ("physics", "contact", "force_sensing", "preview_sensing", "inverse_kinematics", "fmu",
          "recording", "master")
@@ -129,7 +136,8 @@ def _timed_run(config: RunConfig, record: bool = True) -> tuple[float, int, floa
 
 
 class _CallLog:
-    """Log the state-changing pybullet calls of one client (patches the module while active)."""
+    """Log the state-changing and state-reading pybullet calls of one client (patches the
+    module while active)."""
 
     def __init__(self) -> None:
         self.calls: list[tuple[str, tuple, dict]] = []
@@ -139,12 +147,12 @@ class _CallLog:
     def __enter__(self) -> _CallLog:
         import pybullet as pb
 
-        for name in STATE_CALLS:
+        for name in STATE_CALLS + QUERY_CALLS:
             fn = getattr(pb, name)
             self._saved[name] = fn
 
             def wrapper(*args: Any, _fn: Callable = fn, _name: str = name, **kw: Any) -> Any:
-                if self.client is not None and kw.get("physicsClientId", 0) == self.client:
+                if self.client is not None and _client_of(_name, args, kw) == self.client:
                     self.calls.append((_name, args, {k: v for k, v in kw.items()
                                                      if k != "physicsClientId"}))
                 return _fn(*args, **kw)
@@ -170,18 +178,25 @@ def _record_run(config: RunConfig) -> tuple[list, np.ndarray, int]:
         return log.calls, np.array(world.tcp_xy(), float), result.samples
 
 
-def _replay(config: RunConfig, calls: list) -> tuple[float, float, np.ndarray, float]:
-    """Replay a call log in a fresh identical scene: (wall s, step-only wall s, final tcp, CPU s)."""
+def _replay(config: RunConfig, calls: list, queries: bool = False
+            ) -> tuple[float, float, np.ndarray, float]:
+    """Replay a call log in a fresh identical scene: (wall s, step-only wall s, final tcp, CPU s).
+
+    The state-changing calls only (the physics floor), or with ``queries`` also every
+    state-reading call in its place (the pybullet interface floor; the results discarded).
+    """
     import pybullet as pb
 
     from cosim.runner import design_for, make_world
 
+    names = STATE_CALLS + QUERY_CALLS if queries else STATE_CALLS
     pair = design_for(config)
     world = make_world(config, pair.arm)
     try:
         cid = world.scene.client
-        prepared = [(getattr(pb, name), args, {**kw, "physicsClientId": cid})
-                    for name, args, kw in calls]
+        prepared = [(getattr(pb, name), _with_client(name, args, kw, cid))
+                    for name, args, kw in calls if name in names]
+        prepared = [(fn, args, kw) for fn, (args, kw) in prepared]
         gc.collect()
         c0, t0 = time.process_time(), time.perf_counter()
         for fn, args, kw in prepared:
@@ -197,6 +212,22 @@ def _replay(config: RunConfig, calls: list) -> tuple[float, float, np.ndarray, f
         return wall, step_only, tcp, cpu
     finally:
         world.close()
+
+
+def _client_of(name: str, args: tuple, kw: dict) -> int:
+    """The client id a logged call went to (keyword, or positional where the scene passes it so)."""
+    pos = _CLIENT_POSITION.get(name)
+    if pos is not None and len(args) > pos:
+        return int(args[pos])
+    return int(kw.get("physicsClientId", 0))
+
+
+def _with_client(name: str, args: tuple, kw: dict, cid: int) -> tuple[tuple, dict]:
+    """The call's arguments sent to client ``cid`` instead."""
+    pos = _CLIENT_POSITION.get(name)
+    if pos is not None and len(args) > pos:
+        return (*args[:pos], cid, *args[pos + 1:]), kw
+    return args, {**kw, "physicsClientId": cid}
 
 
 # --------------------------------------------------------------------------- 3: breakdown
@@ -537,36 +568,44 @@ def _cpu_timed_run(config_dict: dict[str, Any]) -> float:
     return time.thread_time() - c0
 
 
-def _sweep_speedup(runs: int, duration: float) -> dict[str, float]:
+def _sweep_speedup(runs: int, duration: float, repeats: int = 1) -> dict[str, float]:
     """Throughput of the sweep's pool with 1 and 2 workers, and the CPU share the runs got.
 
-    ``sweep_N_worker_cpu_share`` is the runs' CPU time over N x the wall time: near 1 on an
-    otherwise idle machine; below it, other processes took the cores and the speed-up says
-    more about the machine than about the sweep. ``sweep_N_worker_cpu_s`` is the runs' CPU
-    time: more with 2 workers than with 1 means the runs slow each other down (shared cache,
-    memory bandwidth, or two vCPUs on one physical core).
+    Each pool size is timed ``repeats`` times, alternating (1, 2, 1, 2, ...) so that a drift of
+    the machine's speed touches both; the best of each counts, as for the other figures.
+    ``sweep_N_worker_cpu_share`` is the runs' CPU time over N x the wall time of that best
+    sweep: near 1 on an otherwise idle machine; below it, other processes took the cores and
+    the speed-up says more about the machine than about the sweep. ``sweep_N_worker_cpu_s``
+    is the runs' CPU time: more with 2 workers than with 1 means the runs slow each other down
+    (shared cache, memory bandwidth, or two vCPUs on one physical core).
     """
     from cosim.sweep import _Pool
 
     configs = [_config(duration, speed=round(0.010 + 0.002 * i, 6)).to_dict() for i in range(runs)]
+    best: dict[int, tuple[float, float]] = {}
+    for _ in range(max(1, repeats)):
+        for workers in (1, 2):
+            pool = _Pool(workers, None)
+            try:
+                # warm every worker (interpreter, imports, caches) before timing the throughput:
+                # each warm-up task holds its worker long enough that the other takes the next
+                for _ in pool.map_unordered(_warm_worker, [_config(0.05).to_dict()] * workers):
+                    pass
+                t0 = time.perf_counter()
+                cpu = sum(c for _, c in pool.map_unordered(_cpu_timed_run, configs))
+                wall = time.perf_counter() - t0
+            finally:
+                pool.close()
+            if workers not in best or wall < best[workers][0]:
+                best[workers] = (wall, cpu)
     out: dict[str, float] = {}
-    for workers in (1, 2):
-        pool = _Pool(workers, None)
-        try:
-            # warm every worker (interpreter, imports, caches) before timing the throughput:
-            # each warm-up task holds its worker long enough that the other takes the next
-            for _ in pool.map_unordered(_warm_worker, [_config(0.05).to_dict()] * workers):
-                pass
-            t0 = time.perf_counter()
-            cpu = sum(c for _, c in pool.map_unordered(_cpu_timed_run, configs))
-            wall = time.perf_counter() - t0
-            out[f"sweep_{workers}_worker_s"] = wall
-            out[f"sweep_{workers}_worker_cpu_s"] = cpu
-            out[f"sweep_{workers}_worker_cpu_share"] = cpu / (workers * wall)
-        finally:
-            pool.close()
+    for workers, (wall, cpu) in best.items():
+        out[f"sweep_{workers}_worker_s"] = wall
+        out[f"sweep_{workers}_worker_cpu_s"] = cpu
+        out[f"sweep_{workers}_worker_cpu_share"] = cpu / (workers * wall)
     out["sweep_speedup_2_workers"] = out["sweep_1_worker_s"] / out["sweep_2_worker_s"]
     out["sweep_runs"] = runs
+    out["sweep_repeats"] = max(1, repeats)
     out["cpu_count"] = os.cpu_count() or 0
     return out
 
@@ -630,9 +669,9 @@ def bench(opts: BenchOptions | None = None, log: Callable[[str], None] | None = 
 
     say("physics floor: recording the run's physics inputs")
     calls, tcp_rec, n_rec = _record_run(config)
-    full, floor, steps, full_cpu, floor_cpu = [], [], [], [], []
+    full, floor, steps, full_cpu, floor_cpu, interface = [], [], [], [], [], []
     for i in range(opts.repeats):
-        say(f"full run and replay {i + 1}/{opts.repeats}")
+        say(f"full run and replays {i + 1}/{opts.repeats}")
         wall, n, setup, tcp_full, cpu = _timed_run(config)
         full.append(wall)
         full_cpu.append(cpu)
@@ -640,6 +679,8 @@ def bench(opts: BenchOptions | None = None, log: Callable[[str], None] | None = 
         floor.append(w)
         steps.append(s)
         floor_cpu.append(cpu)
+        w, _, tcp_int, _ = _replay(config, calls, queries=True)
+        interface.append(w)
     T = config.T
     full_s, floor_s = min(full), min(floor)
     out.update({
@@ -653,6 +694,11 @@ def bench(opts: BenchOptions | None = None, log: Callable[[str], None] | None = 
         "full_us_per_sample": round(full_s / n * 1e6, 1),
         "floor_us_per_sample": round(floor_s / n * 1e6, 1),
         "replay_tcp_deviation_m": float(np.max(np.abs(tcp_rep - tcp_rec))),
+        "interface_replay_tcp_deviation_m": float(np.max(np.abs(tcp_int - tcp_rec))),
+        "interface_floor_s": round(min(interface), 4),
+        "interface_floor_ratio": round(min(interface) / floor_s, 3),
+        "queries_per_sample": {name: round(sum(1 for c in calls if c[0] == name) / n, 2)
+                               for name in QUERY_CALLS if any(c[0] == name for c in calls)},
         "recorded_equals_timed_run": bool(n_rec == n and np.array_equal(tcp_rec, tcp_full)),
     })
 
@@ -670,12 +716,19 @@ def bench(opts: BenchOptions | None = None, log: Callable[[str], None] | None = 
                                        / out["python_controller_us_per_sample"], 3)
     say("master (no physics) against libcosim")
     out.update({k: round(v, 3) for k, v in _master_vs_libcosim(opts.fmu_samples).items()})
+    # the cheapest any Python master of this scene and FMU could be: the physics, the
+    # pybullet queries the run makes (sensing, the contact's input) and the three FMI calls
+    # per sample through fmpy, nothing else (no IK, contact law, estimator or recording)
+    python_floor = out["interface_floor_s"] + n * out["master_fmu_calls_us_per_sample"] * 1e-6
+    out["python_floor_ratio"] = round(python_floor / floor_s, 3)
+    out["master_fmu_calls_vs_libcosim_ratio"] = round(
+        out["master_fmu_calls_us_per_sample"] / out["libcosim_us_per_sample"], 3)
 
     out["sweep_speedup_2_workers"] = out["peak_rss_mb_60s"] = None  # (keys kept when skipped)
     if opts.include_sweep:
         say(f"sweep of {opts.sweep_runs} runs with 1 and 2 workers")
         out.update({k: (round(v, 3) if isinstance(v, float) else v)
-                    for k, v in _sweep_speedup(opts.sweep_runs, opts.sweep_duration).items()})
+                    for k, v in _sweep_speedup(opts.sweep_runs, opts.sweep_duration, opts.repeats).items()})
     say("cost against duration and Np")
     out["scaling"] = _scaling(opts)
     if opts.include_memory:
@@ -708,6 +761,8 @@ def format_table(res: dict[str, Any]) -> str:
     row("overhead ratio (full / floor)", res["overhead_ratio"], key="overhead_ratio")
     row("  the same in CPU time", res["overhead_ratio_cpu"])
     row("  with the penalty contact counted as physics", res["overhead_ratio_contact_as_physics"])
+    row("  interface floor (replay + the run's queries)", res["interface_floor_ratio"])
+    row("  Python floor (interface + 3 FMI calls)", res["python_floor_ratio"])
     row("real-time factor (simulated / wall)", res["real_time_factor"])
     row("replay tcp deviation, m", res["replay_tcp_deviation_m"])
     lines.append("  per-sample breakdown of the full run (us):")
@@ -721,6 +776,7 @@ def format_table(res: dict[str, Any]) -> str:
     row("libcosim step(n), us/sample", res["libcosim_us_per_sample"], "us")
     row("libcosim driven per sample, us/sample", res["libcosim_driven_us_per_sample"], "us")
     row("master / libcosim", res["master_vs_libcosim_ratio"], key="master_vs_libcosim_ratio")
+    row("  the 3 FMI calls alone / libcosim", res["master_fmu_calls_vs_libcosim_ratio"])
     if res.get("sweep_speedup_2_workers") is not None:
         row(f"sweep of {res['sweep_runs']} runs, 1 worker, s", res["sweep_1_worker_s"])
         row(f"sweep of {res['sweep_runs']} runs, 2 workers, s", res["sweep_2_worker_s"])

@@ -42,6 +42,13 @@ def test_bench_figures_are_sane(quick_json):
     assert r["overhead_ratio_cpu"] > 0 and r["overhead_ratio_contact_as_physics"] > 0
     assert r["overhead_ratio_contact_as_physics"] <= r["overhead_ratio"]
     assert r["replay_tcp_deviation_m"] == 0.0  # the replay reproduces the run exactly
+    # the queries change nothing either; the penalty contact reads the roller every physics
+    # step, and the sensors read once per sample
+    assert r["interface_replay_tcp_deviation_m"] == 0.0
+    q = r["queries_per_sample"]
+    assert q["getLinkState"] >= 28 and q["rayTestBatch"] == pytest.approx(1.0, abs=0.05)
+    assert r["interface_floor_ratio"] > 0 and r["python_floor_ratio"] > 0
+    assert r["master_fmu_calls_vs_libcosim_ratio"] > 0
     assert r["recorded_equals_timed_run"]
     # 28 sub-steps per advanced sample (the last sample ends the run) and 3 settling samples
     assert r["physics_steps"] == (r["samples"] - 1 + 3) * 28
@@ -72,6 +79,9 @@ def test_replay_of_the_recorded_physics_inputs_is_exact():
     assert {"stepSimulation", "setJointMotorControlArray", "applyExternalForce"} <= names
     _, _, tcp_replay, _ = _replay(config, calls)
     np.testing.assert_array_equal(tcp_replay, tcp)
+    assert {"getLinkState", "getJointState", "rayTestBatch"} <= names  # the queries are logged
+    _, _, tcp_queries, _ = _replay(config, calls, queries=True)
+    np.testing.assert_array_equal(tcp_queries, tcp)
 
 
 def test_null_world_runs_the_master_through_every_phase(tmp_path):

@@ -138,3 +138,23 @@ def test_large_roller_step_in_the_design_model_world():
     r = execute(RunConfig(world="model", roller_radius=0.04, contour="step", speed=0.004, seed=2,
                           start_s=0.10, stop_s=0.20))
     assert r.completed and r.summary["fraction_outside_band"] == 0.0
+
+
+def test_cli_commands_run_with_one_blas_thread_unless_the_user_chose(monkeypatch):
+    from threadpoolctl import threadpool_info
+
+    from cosim.cli import _one_blas_thread
+    from cosim.sweep import BLAS_THREAD_VARS
+
+    def blas_threads() -> set[int]:
+        return {p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"}
+
+    for v in BLAS_THREAD_VARS:
+        monkeypatch.delenv(v, raising=False)
+    before = blas_threads()
+    with _one_blas_thread():
+        assert blas_threads() == {1}
+    assert blas_threads() == before  # restored afterwards
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
+    with _one_blas_thread():
+        assert blas_threads() == before  # the user's choice is left alone
