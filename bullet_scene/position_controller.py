@@ -61,11 +61,12 @@ Interface for the co-simulation master
             pybullet.stepSimulation(physicsClientId=cid)
 
 The master owns ``stepSimulation``; the constructor sets pybullet's ``fixedTimeStep`` to
-``physics_dt`` in the robot's client (:meth:`configure_physics`; call it again if something
-else changes the step). :meth:`set_setpoint` must be called once
-per sample, after the previous sample's ``substeps_per_sample`` sub-steps; calling it early
-raises ``RuntimeError`` (like an FMU refusing a doStep at the wrong time). Sub-steps beyond
-``substeps_per_sample`` hold the last reference.
+``physics_dt`` and tightens the solver's residual threshold in the robot's client
+(:meth:`configure_physics`; call it again if something else changes them).
+:meth:`set_setpoint` must be called once per sample, after the previous sample's
+``substeps_per_sample`` sub-steps; calling it early raises ``RuntimeError`` (like an FMU
+refusing a doStep at the wrong time). Sub-steps beyond ``substeps_per_sample`` hold the last
+reference.
 """
 
 from __future__ import annotations
@@ -95,6 +96,15 @@ from controllers.errors import CosimError
 __all__ = ["CartesianPositionController"]
 
 _TWO_PI = 2.0 * math.pi
+
+#: pybullet's constraint solver stops iterating once every constraint's velocity error is below
+#: this (its default is 1e-7 m/s or rad/s). At the default the joint-servo solution of a step
+#: settles on one of two nearby answers and switches between them every few hundred samples;
+#: the wrist sensor, which reads the constraint reaction, then jumps by ~0.075 N (0.5 % of
+#: 11 N) for 4-14 samples on a constant-depth drive (measured on the 40 mm curve, 18 such
+#: episodes in 2025 samples; 0 at 1e-8 and below). 1e-9 leaves a margin; it costs ~5-10 % of
+#: the step time.
+SOLVER_RESIDUAL_THRESHOLD = 1e-9
 _QLO, _QHI = QLIM[:, 0].copy(), QLIM[:, 1].copy()
 
 
@@ -217,8 +227,10 @@ class CartesianPositionController:
 
     # set-up ---------------------------------------------------------------------------------
     def configure_physics(self) -> None:
-        """Set pybullet's ``fixedTimeStep`` to ``physics_dt`` in the robot's client."""
+        """Set pybullet's ``fixedTimeStep`` to ``physics_dt`` in the robot's client, and the
+        solver's residual threshold to :data:`SOLVER_RESIDUAL_THRESHOLD`."""
         pb.setPhysicsEngineParameter(fixedTimeStep=self.physics_dt,
+                                     solverResidualThreshold=SOLVER_RESIDUAL_THRESHOLD,
                                      physicsClientId=self.robot.cid)
 
     def _pose(self, xyz: np.ndarray) -> np.ndarray:

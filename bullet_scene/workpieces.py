@@ -543,7 +543,7 @@ class Workpiece:
         Returns
         -------
         numpy.ndarray
-            Points, shape ``(M, 2)``, in travel order.
+            Points, shape ``(M, 2)``, in travel order, no two consecutive ones equal.
         """
         s_lo, s_hi = (0.0, self.length) if s_range is None else s_range
         out: list[np.ndarray] = []
@@ -573,7 +573,14 @@ class Workpiece:
                 radial = np.stack([np.cos(phi), np.sin(phi)], -1)
                 p = piece.center + piece.radius * radial
                 nrm = piece.sigma * radial
-            out.append(p + offset * nrm)
+            pts = p + offset * nrm
+            last = next((o[-1] for o in reversed(out) if len(o)), None)
+            if last is not None and np.hypot(*(pts[0] - last)) < 1e-12:
+                # the piece starts where the last one ended (a smooth junction, or a trimmed
+                # concave corner): one point, not two, so that a tool driven along the path
+                # does not halt there for a sample
+                pts = pts[1:]
+            out.append(pts)
             if i < len(self.pieces) - 1 and s_lo < bounds[i + 1] < s_hi and self._turns[i] > 0:
                 na = self._vertex_n_before[i]
                 a0 = math.atan2(na[1], na[0])

@@ -231,3 +231,24 @@ def test_scene_check_command(capsys: pytest.CaptureFixture[str]) -> None:
     rc = main(["scene-check", "--no-sysid", "--contour", "zigzag"])
     assert rc == 2
     assert "unknown contour 'zigzag'" in capsys.readouterr().err
+
+
+def test_wrist_sensor_reads_the_contact_force_on_a_constant_depth_drive() -> None:
+    # the wrist reading is the joint-constraint reaction: with pybullet's default solver
+    # residual (1e-7) it jumped by ~0.078 N for a few samples at a time on this drive (18
+    # samples above 0.03 N); with the controller's threshold only the tool's own inertia at the
+    # arc's ends remains (~0.016 N)
+    with Scene("curved") as scene:
+        wp = scene.workpiece
+        path = wp.offset_path(scene.roller_radius - PEN, spacing=0.005 * scene.sample_time,
+                              s_range=(0.13, 0.3))
+        scene.reset(scene.start_position(0.13, gap=0.002))
+        for _ in range(30):
+            scene.set_setpoint(path[0])
+            scene.advance_sample()
+        dev = []
+        for p in path:
+            scene.set_setpoint(p)
+            scene.advance_sample()
+            dev.append(float(np.linalg.norm(scene.measured_force() - scene.true_force())))
+    assert max(dev[5:]) < 0.03  # the first samples accelerate the tool from rest

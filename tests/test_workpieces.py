@@ -259,3 +259,13 @@ def test_one_point_fast_path_equals_vectorised(name: str) -> None:
         assert_allclose(one.closest, many.closest[k], atol=1e-14)
         assert_allclose(one.normal, many.normal[k], atol=1e-12)
         assert_allclose(one.tangent, many.tangent[k], atol=1e-12)
+
+
+@pytest.mark.parametrize("name", list(BUILTIN_CONTOURS))
+def test_offset_path_has_no_repeated_points(name: str) -> None:
+    # a repeated point at a junction halts a tool driven along the path for one sample
+    wp = builtin(name)
+    path = wp.offset_path(0.0092, spacing=1.4e-4)
+    steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    assert steps.min() > 1e-6
+    assert steps.max() < 1.5 * 1.4e-4
