@@ -20,14 +20,14 @@ penalty contact and the wrist sensor — and compares with the exact geometry:
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 
 from bullet_scene.contact import KT_PAPER
 from bullet_scene.scene import Scene
 
-__all__ = ["offset_path_test", "press_convergence", "press_points", "press_test"]
+__all__ = ["drive_offset_path", "offset_path_test", "press_convergence", "press_points", "press_test"]
 
 
 def press_points(scene: Scene) -> list[float]:
@@ -119,6 +119,43 @@ def press_test(
     }
 
 
+def drive_offset_path(
+    scene: Scene, depth: float, speed: float, s_range: tuple[float, float],
+    settle_samples: int = 30,
+) -> Iterator[np.ndarray]:
+    """Drive the set-point along the exact offset path at penetration ``depth``; yield per sample.
+
+    The tool starts 2 mm clear of the edge at ``s_range[0]``, presses in on the path's first
+    point for ``settle_samples`` samples, then takes one path point (spacing ``speed T``) per
+    sample; after each sample's physics the point just reached is yielded, so the caller reads
+    the sensors there.
+
+    Parameters
+    ----------
+    scene : Scene
+        A fresh scene (it is reset here).
+    depth : float
+        Penetration ``d0`` of the path, m (the parallel curve at ``r - d0``).
+    speed : float
+        Speed along the path, m/s.
+    s_range : tuple of float
+        Arc-length window, m.
+    settle_samples : int
+        Samples pressing in at the start before the drive.
+    """
+    wp = scene.workpiece
+    path = wp.offset_path(scene.roller_radius - depth, spacing=speed * scene.sample_time,
+                          s_range=s_range)
+    scene.reset(scene.start_position(s_range[0], gap=0.002))
+    for _ in range(settle_samples):
+        scene.set_setpoint(path[0])
+        scene.advance_sample()
+    for p in path:
+        scene.set_setpoint(p)
+        scene.advance_sample()
+        yield p
+
+
 def offset_path_test(
     contour: str = "step",
     depth: float = 0.8e-3,
@@ -155,18 +192,13 @@ def offset_path_test(
         wp = scene.workpiece
         r = scene.roller_radius
         lo, hi = (0.0, wp.length) if s_range is None else s_range
-        path = wp.offset_path(r - depth, spacing=speed * scene.sample_time, s_range=(lo, hi))
-        scene.reset(scene.start_position(lo, gap=0.002))
-        for _ in range(30):  # press in at the start and settle
-            scene.set_setpoint(path[0])
-            scene.advance_sample()
         n_j = np.cumsum([p.length for p in wp.pieces])[:-1]
         concave_s = [s for s, t in zip(n_j, wp.turn_angles, strict=True) if t < -1e-9]
         dev, dev2, kdev, pens = [], [], [], []
         kd0 = scene.stiffness * depth
-        for p in path:
-            scene.set_setpoint(p)
-            scene.advance_sample()
+        n = 0
+        for _ in drive_offset_path(scene, depth, speed, (lo, hi)):
+            n += 1
             f = scene.measured_force()
             s = float(scene.edge().arc_length)
             if any(abs(s - sc) <= r for sc in concave_s):
@@ -181,7 +213,7 @@ def offset_path_test(
         "depth_m": depth,
         "speed_m_per_s": speed,
         "s_range_m": [float(lo), float(hi)],
-        "samples": len(path),
+        "samples": n,
         "force_rel_dev_max": float(max(dev)),
         "stiffness_rel_dev_max": float(max(kdev)),
         "two_face_rel_dev_max": float(max(dev2)) if dev2 else None,

@@ -12,7 +12,12 @@ from numpy.testing import assert_allclose
 
 from bullet_scene.contact import KT_PAPER
 from bullet_scene.scene import Scene
-from bullet_scene.scene_checks import offset_path_test, press_convergence, press_test
+from bullet_scene.scene_checks import (
+    drive_offset_path,
+    offset_path_test,
+    press_convergence,
+    press_test,
+)
 from bullet_scene.workpieces import BUILTIN_CONTOURS
 from controllers.errors import CosimError
 
@@ -100,14 +105,8 @@ def test_robot_follows_the_whole_edge(contour: str) -> None:
     """Drive the set-point along the whole offset path: the arm reaches it everywhere."""
     with Scene(contour) as scene:
         wp = scene.workpiece
-        path = wp.offset_path(scene.roller_radius - PEN, spacing=0.05 * 0.028,
-                              s_range=(0.0, wp.length))
-        scene.reset(scene.start_position(0.0, gap=0.002))
-        pens = []
-        for p in path:
-            scene.set_setpoint(p)
-            scene.advance_sample()
-            pens.append(scene.penetration())
+        pens = [scene.penetration()
+                for _ in drive_offset_path(scene, PEN, 0.05, (0.0, wp.length), settle_samples=0)]
         assert max(pens) < 2 * PEN
         assert scene.edge().arc_length == pytest.approx(wp.length, abs=5e-3)
 
@@ -160,17 +159,8 @@ def test_friction_biases_the_force_derived_normal() -> None:
     angles = {}
     for mu in (0.0, 0.2):
         with Scene("straight", friction=mu) as scene:
-            wp = scene.workpiece
-            path = wp.offset_path(scene.roller_radius - PEN, spacing=0.02 * 0.028,
-                                  s_range=(0.03, 0.12))
-            scene.reset(scene.start_position(0.03, gap=0.002))
-            for _ in range(20):
-                scene.set_setpoint(path[0])
-                scene.advance_sample()
             lean = []
-            for p in path:
-                scene.set_setpoint(p)
-                scene.advance_sample()
+            for _ in drive_offset_path(scene, PEN, 0.02, (0.03, 0.12), settle_samples=20):
                 f = scene.measured_force()
                 q = scene.edge()
                 lean.append(math.atan2(-(f @ q.tangent), f @ q.normal))
@@ -239,16 +229,7 @@ def test_wrist_sensor_reads_the_contact_force_on_a_constant_depth_drive() -> Non
     # samples above 0.03 N); with the controller's threshold only the tool's own inertia at the
     # arc's ends remains (~0.016 N)
     with Scene("curved") as scene:
-        wp = scene.workpiece
-        path = wp.offset_path(scene.roller_radius - PEN, spacing=0.005 * scene.sample_time,
-                              s_range=(0.13, 0.3))
-        scene.reset(scene.start_position(0.13, gap=0.002))
-        for _ in range(30):
-            scene.set_setpoint(path[0])
-            scene.advance_sample()
         dev = []
-        for p in path:
-            scene.set_setpoint(p)
-            scene.advance_sample()
+        for _ in drive_offset_path(scene, PEN, 0.005, (0.13, 0.3)):
             dev.append(float(np.linalg.norm(scene.measured_force() - scene.true_force())))
     assert max(dev[5:]) < 0.03  # the first samples accelerate the tool from rest
