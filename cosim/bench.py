@@ -230,6 +230,55 @@ def _with_client(name: str, args: tuple, kw: dict, cid: int) -> tuple[tuple, dic
     return args, {**kw, "physicsClientId": cid}
 
 
+def _record_setpoints(config: RunConfig) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
+    """Run once; the start position, every Cartesian set-point the master sent, the final tcp."""
+    from cosim.master import run_loop
+
+    with _built(config) as (pair, world, slave, _):
+        start: list[np.ndarray] = []
+        setpoints: list[np.ndarray] = []
+        reset, set_setpoint = world.reset, world.set_setpoint
+
+        def logged_reset(xy: np.ndarray) -> None:
+            start.append(np.array(xy, float))
+            reset(xy)
+
+        def logged_setpoint(xy: np.ndarray) -> None:
+            setpoints.append(np.array(xy, float))
+            set_setpoint(xy)
+
+        world.reset, world.set_setpoint = logged_reset, logged_setpoint
+        run_loop(config, pair, world, slave, None)
+        return start[0], setpoints, np.array(world.tcp_xy(), float)
+
+
+def _scene_replay(config: RunConfig, start: np.ndarray, setpoints: list[np.ndarray]
+                  ) -> tuple[float, np.ndarray]:
+    """The scene alone driven by recorded Cartesian set-points: (wall s, final tcp).
+
+    The pybullet world as the master sees it (robot position controller with its IK, penalty
+    contact, physics; the sensors not read), one ``set_setpoint`` + ``advance_sample`` per
+    sample: the floor if the simulated robot's own controller and the contact law count as
+    part of the physical world.
+    """
+    from cosim.runner import design_for, make_world
+
+    pair = design_for(config)
+    world = make_world(config, pair.arm)
+    try:
+        world.reset(start)
+        set_setpoint, advance = world.set_setpoint, world.advance_sample
+        gc.collect()
+        t0 = time.perf_counter()
+        for sp in setpoints:
+            set_setpoint(sp)
+            advance()
+        wall = time.perf_counter() - t0
+        return wall, np.array(world.tcp_xy(), float)
+    finally:
+        world.close()
+
+
 # --------------------------------------------------------------------------- 3: breakdown
 class _Timers:
     """Accumulated time and call count per part; :meth:`inner_overhead` calibrates the timer."""
@@ -669,7 +718,8 @@ def bench(opts: BenchOptions | None = None, log: Callable[[str], None] | None = 
 
     say("physics floor: recording the run's physics inputs")
     calls, tcp_rec, n_rec = _record_run(config)
-    full, floor, steps, full_cpu, floor_cpu, interface = [], [], [], [], [], []
+    start, setpoints, tcp_sp = _record_setpoints(config)
+    full, floor, steps, full_cpu, floor_cpu, interface, scene = [], [], [], [], [], [], []
     for i in range(opts.repeats):
         say(f"full run and replays {i + 1}/{opts.repeats}")
         wall, n, setup, tcp_full, cpu = _timed_run(config)
@@ -681,6 +731,8 @@ def bench(opts: BenchOptions | None = None, log: Callable[[str], None] | None = 
         floor_cpu.append(cpu)
         w, _, tcp_int, _ = _replay(config, calls, queries=True)
         interface.append(w)
+        w, tcp_scene = _scene_replay(config, start, setpoints)
+        scene.append(w)
     T = config.T
     full_s, floor_s = min(full), min(floor)
     out.update({
@@ -697,6 +749,9 @@ def bench(opts: BenchOptions | None = None, log: Callable[[str], None] | None = 
         "interface_replay_tcp_deviation_m": float(np.max(np.abs(tcp_int - tcp_rec))),
         "interface_floor_s": round(min(interface), 4),
         "interface_floor_ratio": round(min(interface) / floor_s, 3),
+        "scene_floor_s": round(min(scene), 4),
+        "overhead_ratio_vs_scene": round(full_s / min(scene), 3),
+        "scene_replay_tcp_deviation_m": float(np.max(np.abs(tcp_scene - tcp_sp))),
         "queries_per_sample": {name: round(sum(1 for c in calls if c[0] == name) / n, 2)
                                for name in QUERY_CALLS if any(c[0] == name for c in calls)},
         "recorded_equals_timed_run": bool(n_rec == n and np.array_equal(tcp_rec, tcp_full)),
@@ -763,6 +818,7 @@ def format_table(res: dict[str, Any]) -> str:
     row("  with the penalty contact counted as physics", res["overhead_ratio_contact_as_physics"])
     row("  interface floor (replay + the run's queries)", res["interface_floor_ratio"])
     row("  Python floor (interface + 3 FMI calls)", res["python_floor_ratio"])
+    row("  full / the scene alone (set-points replayed)", res["overhead_ratio_vs_scene"])
     row("real-time factor (simulated / wall)", res["real_time_factor"])
     row("replay tcp deviation, m", res["replay_tcp_deviation_m"])
     lines.append("  per-sample breakdown of the full run (us):")

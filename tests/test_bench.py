@@ -49,6 +49,8 @@ def test_bench_figures_are_sane(quick_json):
     assert q["getLinkState"] >= 28 and q["rayTestBatch"] == pytest.approx(1.0, abs=0.05)
     assert r["interface_floor_ratio"] > 0 and r["python_floor_ratio"] > 0
     assert r["master_fmu_calls_vs_libcosim_ratio"] > 0
+    # the scene driven by the recorded Cartesian set-points ends where the run ended
+    assert r["scene_replay_tcp_deviation_m"] == 0.0 and r["overhead_ratio_vs_scene"] > 0
     assert r["recorded_equals_timed_run"]
     # 28 sub-steps per advanced sample (the last sample ends the run) and 3 settling samples
     assert r["physics_steps"] == (r["samples"] - 1 + 3) * 28
