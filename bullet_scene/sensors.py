@@ -29,9 +29,11 @@ the reading is
 
 the deviation of the edge ahead from where it would be if the contour continued straight from
 the edge under the tool now (zero on an aligned straight edge; **positive when the edge ahead
-comes toward the tool**, i.e. when it would raise the contact force by ``K_t·offset``), plus
-optional seeded noise. :func:`exact_preview` computes the same quantities from the exact edge
-geometry (for tests and cross-checks).
+comes toward the tool**, i.e. when it would raise the contact force by ``K_t·offset``). The
+optional seeded noise is on each ray's range reading ``e_i`` (``i = 0..Np``, std ``noise_std``
+per ray), so the hit points carry it and the offsets carry ``noise_std·√2``.
+:func:`exact_preview` computes the same quantities from the exact edge geometry (for tests and
+cross-checks).
 """
 
 from __future__ import annotations
@@ -146,7 +148,8 @@ class PreviewSensor:
         ``H``: the rays run from ``H`` in front of the look-ahead point to ``H`` behind it along
         the normal (m); edges further than ``H`` from the straight continuation are missed.
     noise_std : float
-        Standard deviation of Gaussian noise added to each offset, m (default 0).
+        Standard deviation of Gaussian noise added to each ray's range reading, m (default 0):
+        the hit points and ``edge_now`` carry it, the offsets ``√2`` times it.
     rng : numpy.random.Generator, optional
         Noise source (seeded by the caller); default ``numpy.random.default_rng(0)``.
     """
@@ -234,11 +237,14 @@ class PreviewSensor:
                 if r[0] >= 0:
                     self.foreign_hits += 1
                 e.append(nan)
+        if self.noise_std > 0:
+            # each ray's range reading is noisy: the hit points, the edge under the tool and
+            # the offsets all carry it (the master reads the hit points)
+            e = [ei + ni for ei, ni in zip(e, self.rng.normal(0.0, self.noise_std, n_points + 1).tolist(),
+                                           strict=True)]
         hits = np.array([(qx + ei * nx, qy + ei * ny) for (qx, qy), ei in zip(qs, e, strict=True)])
         e0 = e[0]
         offsets = np.array([ei - e0 for ei in e[1:]])
-        if self.noise_std > 0 and n_points > 0:
-            offsets = offsets + self.rng.normal(0.0, self.noise_std, n_points)
         return PreviewReading(offsets, float(e0), hits)
 
 

@@ -148,14 +148,23 @@ def test_preview_noise_is_seeded(tmp_path: Path) -> None:
         centre = wp.point_at(0.05) + RADIUS * wp.normal_at(0.05)
         n, t = wp.normal_at(0.05), wp.tangent_at(0.05)
 
-        def run(seed: int) -> np.ndarray:
+        def run(seed: int) -> list:
             s = PreviewSensor(cid, wp_body, body.tcp_z, noise_std=1e-4,
                               rng=np.random.default_rng(seed))
-            return np.array([s.measure(centre, n, t, 1e-3, 10).offsets for _ in range(200)])
+            return [s.measure(centre, n, t, 1e-3, 10) for _ in range(200)]
 
         a, b = run(1), run(1)
-        assert_allclose(a, b, atol=0)
-        assert a.std() == pytest.approx(1e-4, rel=0.1)
+        offsets = np.array([r.offsets for r in a])
+        assert_allclose(offsets, np.array([r.offsets for r in b]), atol=0)
+        # the noise is on each ray's range reading: the hit points carry it along the normal
+        # (the master reads them), the offsets e_i - e_0 carry sqrt(2) times it
+        exact = exact_preview(wp, centre, n, t, 1e-3, 10, 0.15)
+        along = np.array([(r.hits - exact.hits) @ n for r in a])
+        across = np.array([(r.hits - exact.hits) @ t for r in a])
+        assert along.std() == pytest.approx(1e-4, rel=0.1)
+        assert np.abs(across).max() < 1e-9
+        assert offsets.std() == pytest.approx(np.sqrt(2) * 1e-4, rel=0.1)
+        assert_allclose([r.edge_now for r in a], exact.edge_now + along[:, 0], atol=1e-12)
     finally:
         ctx.__exit__(None, None, None)
 
