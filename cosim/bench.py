@@ -466,7 +466,7 @@ class _NullWorld:
 class _NullEstimator:
     """Preview estimation that costs nothing (zero previews): it is preview sensing, not master."""
 
-    def __init__(self, radius: float, Kt: float) -> None:
+    def __init__(self, radius: float, Kt: float, **_: Any) -> None:
         self._zeros: np.ndarray | None = None
 
     def update(self, tcp: np.ndarray, t_hat: np.ndarray, spacing: float, hits: np.ndarray,

@@ -98,7 +98,7 @@ def run_loop(config: RunConfig, pair: DesignPair, world: World, slave: Controlle
     n_hat = n0.copy()
     track_ref = r - f_d / Kt
     metrics = FollowMetrics(f_d=f_d, T=T)
-    estimator = PreviewEstimator(r, Kt)
+    estimator = PreviewEstimator(r, Kt, noise=config.preview_noise)
     alpha = T / (config.normal_filter + T)
     f_filt: np.ndarray | None = None
     phase = APPROACH

@@ -61,8 +61,20 @@ def _unit_or(d: complex, fallback: complex) -> complex:
 _INDEX: dict[int, np.ndarray] = {}
 
 
+#: shortest chord the ends of the polyline are extended along, in units of the preview noise
+#: (std per point), behind the tool and ahead of it. Behind, the readings cluster where the tool
+#: rested, and the extension only matters until the trail reaches past the roller: a long
+#: chord (angle error ~ a few noise stds / 100). Ahead, the extension carries the last
+#: look-ahead points' direction to where the roller will touch, across corners too: a shorter
+#: one, which spans fewer corners (measured: 0.1 mm noise on the step, 1.37 N rms with 20,
+#: 1.95 N with 100)
+CHORD_PER_NOISE_BEHIND = 100.0
+CHORD_PER_NOISE_AHEAD = 20.0
+
+
 def previewed_force_errors(tcp: np.ndarray, t_hat: np.ndarray, spacing: float, Np: int,
-                           edge: np.ndarray, radius: float, Kt: float) -> np.ndarray:
+                           edge: np.ndarray, radius: float, Kt: float,
+                           noise: float = 0.0) -> np.ndarray:
     """``p(k+1) … p(k+Np)`` in N from measured edge points (see the module docstring).
 
     Parameters
@@ -79,6 +91,9 @@ def previewed_force_errors(tcp: np.ndarray, t_hat: np.ndarray, spacing: float, N
         Roller radius, m.
     Kt : float
         Contact stiffness, N/m.
+    noise : float
+        Standard deviation of the measured points across the edge, m (the preview sensor's
+        noise; 0: exact points).
     """
     if Np == 0 or len(edge) == 0:
         return np.zeros(Np)
@@ -88,11 +103,14 @@ def previewed_force_errors(tcp: np.ndarray, t_hat: np.ndarray, spacing: float, N
     t_c = complex(float(t_hat[0]), float(t_hat[1]))
     # straight continuations beyond the measured ends, far enough for the roller to reach
     ext = 2.0 * radius + Np * spacing
-    # each along the chord to the nearest point at least 1 µm away: the measured points lie on
-    # the edge, so a short chord on one face is exact, while (nearly) coincident points, as the
-    # sensor gives at rest, would aim it anywhere, and a long chord could span a corner
-    d0 = _end_direction(poly, 1e-6, t_c)
-    d1 = -_end_direction(poly[::-1], 1e-6, -t_c)
+    # each along the chord to the nearest point at least 1 µm away: exact points lie on the
+    # edge, so a short chord on one face is exact, while (nearly) coincident points, as the
+    # sensor gives at rest, would aim it anywhere, and a long chord could span a corner. Noisy
+    # points need longer chords (CHORD_PER_NOISE_*): over a cluster of readings taken at rest,
+    # a 1 µm chord between two noisy points can point 0.4 rad off, and the 20 mm extension
+    # along it then passes millimetres from the roller
+    d0 = _end_direction(poly, max(1e-6, CHORD_PER_NOISE_BEHIND * noise), t_c)
+    d1 = -_end_direction(poly[::-1], max(1e-6, CHORD_PER_NOISE_AHEAD * noise), -t_c)
     poly = np.concatenate(((poly[0] - ext * d0,), poly, (poly[-1] + ext * d1,)))
     index = _INDEX.get(Np)
     if index is None:
@@ -126,11 +144,14 @@ class PreviewEstimator:
         Contact stiffness, N/m.
     max_trail : int
         Most trail points kept (the oldest are dropped first).
+    noise : float
+        The preview sensor's noise, std per point across the edge, m (0: exact points).
     """
 
-    def __init__(self, radius: float, Kt: float, max_trail: int = 400) -> None:
+    def __init__(self, radius: float, Kt: float, max_trail: int = 400, noise: float = 0.0) -> None:
         self.radius = radius
         self.Kt = Kt
+        self.noise = float(noise)
         self.max_trail = int(max_trail)
         # the trail, oldest first, is _buf[_lo:_hi]; twice the room so that appending is a
         # write and only every max_trail appends the kept points move back to the front
@@ -170,4 +191,5 @@ class PreviewEstimator:
         keep = np.hypot(rel[:, 0], rel[:, 1]) <= 1.5 * self.radius + Np * spacing
         ahead = hits[1:] if finite[1:].all() else hits[1:][finite[1:]]
         edge = np.concatenate((trail[keep] if keep.any() else under[None], ahead))
-        return previewed_force_errors(tcp, t_hat, spacing, Np, edge, self.radius, self.Kt)
+        return previewed_force_errors(tcp, t_hat, spacing, Np, edge, self.radius, self.Kt,
+                                      self.noise)

@@ -158,3 +158,25 @@ def test_cli_commands_run_with_one_blas_thread_unless_the_user_chose(monkeypatch
     monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
     with _one_blas_thread():
         assert blas_threads() == before  # the user's choice is left alone
+
+
+def test_previewed_force_errors_tolerate_a_cluster_of_noisy_points():
+    # readings taken at rest (the settle phase) cluster under the tool; with 10 µm of noise
+    # across the edge, extending the polyline along the chord between two of them aims it
+    # anywhere. With the sensor's noise given, the rear end is extended along a chord of at
+    # least 100 noise stds, and the previews of an aligned straight edge stay near zero
+    from cosim.preview import previewed_force_errors
+
+    rng = np.random.default_rng(3)
+    sigma, r, spacing, Np = 1e-5, 0.01, 5.6e-4, 5
+    tcp = np.array([0.0, r - 0.8e-3])
+    cluster = np.c_[rng.uniform(-2.9e-4, 3e-4, 50), rng.normal(0.0, sigma, 50)]
+    # the two rearmost readings 4 µm apart along the edge and 2 sigma either side of it
+    cluster[:2] = [[-3.0e-4, 2 * sigma], [-2.96e-4, -2 * sigma]]
+    ahead = np.c_[spacing * np.arange(1, Np + 1), rng.normal(0.0, sigma, Np)]
+    edge = np.vstack([cluster, ahead])
+    t_hat = np.array([1.0, 0.0])
+    robust = previewed_force_errors(tcp, t_hat, spacing, Np, edge, r, KT, noise=sigma)
+    naive = previewed_force_errors(tcp, t_hat, spacing, Np, edge, r, KT, noise=0.0)
+    assert np.abs(robust).max() < KT * 5 * sigma  # < 0.7 N
+    assert np.abs(naive).max() > 10.0  # what the noise-blind 1 µm rule gave

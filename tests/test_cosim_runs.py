@@ -72,6 +72,26 @@ def test_same_config_and_seed_byte_identical(tmp_path, straight_runs):
     assert not filecmp.cmp(other, again, shallow=False)
 
 
+@pytest.mark.parametrize("world", ["bullet", "model"])
+def test_preview_noise_reaches_the_controller_and_is_tolerated(tmp_path, world):
+    # --preview-noise acts on the preview sensor's points, which the master reads (in the
+    # pybullet world it used to reach only the offsets nobody read); 0.1 mm of noise per point
+    # must not wreck the run: a polyline end extended along a 1 µm chord between noisy points
+    # once gave 7 N rms here
+    cfg = RunConfig(controller="preview", world=world, **STRAIGHT)
+    quiet, noisy = tmp_path / "quiet.csv", tmp_path / "noisy.csv"
+    execute(cfg, quiet)
+    res = execute(cfg.with_(preview_noise=1e-4), noisy)
+    a, b = (pd.read_csv(p) for p in (quiet, noisy))
+    fa, fb = a[a.phase == "follow"], b[b.phase == "follow"]
+    cols = [f"preview_{i}_N" for i in range(1, 6)]
+    assert fb[cols].to_numpy().std() > 2 * fa[cols].to_numpy().std()
+    assert res.completed and res.summary["rms_force_error_N"] < 1.5
+    again = tmp_path / "again.csv"
+    execute(cfg.with_(preview_noise=1e-4), again)
+    assert filecmp.cmp(again, noisy, shallow=False)  # seeded
+
+
 @pytest.mark.parametrize("contour, window", [("step", (0.11, 0.21)), ("curved", (0.09, 0.21))])
 def test_preview_beats_linear_rms(contour, window):
     rms = {}
