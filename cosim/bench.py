@@ -12,6 +12,11 @@ mislead), for a straight-edge run of ``duration`` s of following at the default 
    controller's shaping filter, Hermite path and IK, the penalty-contact geometry, the
    sensing, the FMU, the master and the recording all count as overhead. The replay must end
    in the same state as the recorded run (``replay_tcp_deviation_m``, 0 when exact).
+   Two more floors beside it: the **interface floor** replays the state-reading calls too
+   (``getLinkState``, ``getJointState``, ``rayTestBatch``, ...; results discarded), and with
+   the three FMI calls per sample it is the **Python floor** (what a Python master costs if its
+   own work were free); the **scene floor** drives the pybullet world (robot controller,
+   contact law, physics) with the run's recorded Cartesian set-points.
 2. **full run** — ``run_loop`` with the pybullet world, the FMU through fmpy, the preview
    sensor and the table written to a CSV file (setup excluded; ``setup_s`` reports it).
 3. **breakdown** — the full run again with a timer around each part, in µs per sample; the

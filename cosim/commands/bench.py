@@ -16,7 +16,8 @@ def add_parser(sub: argparse._SubParsersAction, name: str) -> None:
     """Register ``cosim bench``."""
     p = sub.add_parser(name, help="performance benchmark",
                        description="Measure, side by side in one process, the physics floor (the run's "
-                       "physics inputs replayed), the full co-simulation, its per-sample breakdown, the "
+                       "physics inputs replayed; also with its pybullet queries, and the scene alone "
+                       "driven by its set-points), the full co-simulation, its per-sample breakdown, the "
                        "FMU against a Python controller, the master against libcosim, a sweep with 1 and "
                        "2 workers, the cost against duration and Np, and peak memory.")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
@@ -25,7 +26,8 @@ def add_parser(sub: argparse._SubParsersAction, name: str) -> None:
     p.add_argument("--duration", type=float, default=None,
                    help="following time of the main run, s (default 10)")
     p.add_argument("--repeats", type=int, default=None,
-                   help="repetitions of the full run and the replay, the fastest counts (default 3)")
+                   help="repetitions of the full run, the replays and the sweep, the fastest counts "
+                   "(default 3)")
     p.add_argument("--no-sweep", action="store_true", help="skip the sweep (item 6)")
     p.add_argument("--no-memory", action="store_true", help="skip the peak-memory runs")
     p.set_defaults(func=run)
