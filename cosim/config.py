@@ -72,11 +72,13 @@ class RunConfig:
                            ("T", "s"), ("physics_dt", "s"), ("force_limit", "N"),
                            ("contact_threshold", "N"), ("lost_contact_time", "s")):
             _finite_positive(name, getattr(self, name), unit)
-        for name in ("noise", "preview_noise", "friction", "settle_time", "start_s", "end_margin",
-                     "approach_gap", "normal_filter"):
+        for name, unit in (("noise", "N"), ("preview_noise", "m"), ("friction", ""),
+                           ("settle_time", "s"), ("start_s", "m"), ("end_margin", "m"),
+                           ("approach_gap", "m"), ("normal_filter", "s")):
             v = getattr(self, name)
             if not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
-                raise CosimError(f"{name} must be finite and >= 0, got {v!r}")
+                raise CosimError(f"{name} must be finite and >= 0{' ' + unit if unit else ''}, "
+                                 f"got {v!r}")
         if self.duration is not None:
             _finite_positive("duration", self.duration, "s")
         if self.roller_radius is not None:
