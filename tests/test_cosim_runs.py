@@ -134,8 +134,10 @@ def test_user_fmu_is_a_supported_input(tmp_path, capsys):
     "extra, match",
     [
         (["--contour", "zigzag"], "unknown contour"),
-        (["--speed", "0"], "speed"),
-        (["--speed", "-5"], "speed"),
+        (["--speed", "0"], "--speed must be a finite number > 0 mm/s, got 0"),
+        (["--speed", "-5"], "--speed must be a finite number > 0 mm/s, got -5"),
+        (["--preview-noise", "-0.1"], "--preview-noise must be a finite number >= 0 mm, got -0.1"),
+        (["--roller-radius", "-5", "--world", "model"], "--roller-radius must be"),
         (["--speed", "5000"], "absurd"),
         (["--fmu", "/nonexistent/ctrl.fmu"], "does not exist"),
         (["--np", "7", "--fmu", "PREVIEW_FMU"], "preview inputs"),

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import math
 
+from controllers.errors import CosimError
 from controllers.paper import PAPER_NP, PAPER_RHO
 from cosim.config import RunConfig
 
@@ -35,8 +37,21 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
                    help="bullet: the pybullet PUMA 560 (default); model: the design model A(z)")
 
 
+def _check_mm(option: str, value: float | None, unit: str, zero_ok: bool) -> None:
+    """Refuse a bad millimetre option in the command line's own unit (RunConfig speaks SI)."""
+    if value is None:
+        return
+    ok = math.isfinite(value) and (value >= 0 if zero_ok else value > 0)
+    if not ok:
+        raise CosimError(f"{option} must be a finite number {'>=' if zero_ok else '>'} 0 {unit}, "
+                         f"got {value:g}")
+
+
 def config_from_args(args: argparse.Namespace, **override: object) -> RunConfig:
     """A :class:`RunConfig` from parsed options (speeds in mm/s on the command line)."""
+    _check_mm("--preview-noise", args.preview_noise, "mm", zero_ok=True)
+    _check_mm("--roller-radius", args.roller_radius, "mm", zero_ok=False)
+    _check_mm("--speed", getattr(args, "speed", None), "mm/s", zero_ok=False)
     kw = dict(
         contour=args.contour, controller=args.controller, Np=args.Np, rho=args.rho,
         noise=args.noise, preview_noise=args.preview_noise * 1e-3, friction=args.friction,
