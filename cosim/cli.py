@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib
 import os
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 
 from controllers.errors import CosimError
 
@@ -45,24 +44,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-@contextlib.contextmanager
-def _one_blas_thread() -> Iterator[None]:
-    """One BLAS thread while a command runs, unless the user chose a count in the environment.
-
-    The project's matrices are tiny; OpenBLAS's idle worker threads spin after each call and
-    take a core from the run (or from the other runs of a sweep) for nothing.
-    """
-    from cosim.sweep import BLAS_THREAD_VARS
-
-    if any(v in os.environ for v in BLAS_THREAD_VARS):
-        yield
-        return
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1, user_api="blas"):
-        yield
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit status (0 on success)."""
     parser = build_parser()
@@ -71,7 +52,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        with _one_blas_thread():
+        from cosim.blas_threads import one_blas_thread
+
+        with one_blas_thread():
             return int(args.func(args) or 0)
     except CosimError as exc:
         print(f"cosim {args.command}: error: {exc}", file=sys.stderr)

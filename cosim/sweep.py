@@ -34,6 +34,7 @@ from typing import Any
 from tqdm import tqdm
 
 from controllers.errors import CosimError
+from cosim.blas_threads import BLAS_THREAD_VARS
 from cosim.config import RunConfig
 
 __all__ = ["SweepCase", "SweepResult", "passes", "run_summary", "sweep"]
@@ -109,18 +110,15 @@ def run_summary(config_dict: dict[str, Any]) -> dict[str, Any]:
     return execute(RunConfig(**config_dict)).summary
 
 
-#: thread counts of the BLAS / OpenMP runtimes numpy and scipy load. A run's matrices are
-#: tiny, but OpenBLAS's worker threads spin after each call: in a pool of one process per
-#: core they take the cores from the other runs (measured: 2 workers on 2 cores 1.2-1.3x the
-#: throughput of one, 1.8-2.0x with one BLAS thread per worker)
-BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 class _Pool:
     """Local processes or a Dask cluster behind one ``submit`` / ``close`` interface.
 
-    Local worker processes start with one BLAS thread each (:data:`BLAS_THREAD_VARS`, unless
-    the user has set them): the environment they inherit is set while the pool lives.
+    Local worker processes start with one BLAS thread each
+    (:data:`cosim.blas_threads.BLAS_THREAD_VARS`, unless the user has set them): the environment
+    they inherit is set while the pool lives (measured: 2 workers on 2 cores 1.2-1.3x the
+    throughput of one with OpenBLAS's default threads, 1.8-2.0x with one per worker).
     """
 
     def __init__(self, workers: int, scheduler: str | None) -> None:

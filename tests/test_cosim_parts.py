@@ -143,8 +143,7 @@ def test_large_roller_step_in_the_design_model_world():
 def test_cli_commands_run_with_one_blas_thread_unless_the_user_chose(monkeypatch):
     from threadpoolctl import threadpool_info
 
-    from cosim.cli import _one_blas_thread
-    from cosim.sweep import BLAS_THREAD_VARS
+    from cosim.blas_threads import BLAS_THREAD_VARS, one_blas_thread
 
     def blas_threads() -> set[int]:
         return {p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"}
@@ -152,12 +151,34 @@ def test_cli_commands_run_with_one_blas_thread_unless_the_user_chose(monkeypatch
     for v in BLAS_THREAD_VARS:
         monkeypatch.delenv(v, raising=False)
     before = blas_threads()
-    with _one_blas_thread():
+    with one_blas_thread():
         assert blas_threads() == {1}
     assert blas_threads() == before  # restored afterwards
     monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
-    with _one_blas_thread():
+    with one_blas_thread():
         assert blas_threads() == before  # the user's choice is left alone
+
+
+def test_one_blas_thread_limits_numpy_and_scipy_in_a_fresh_process(tmp_path):
+    # a `cosim` command enters the limit before it has imported numpy or scipy: both of their
+    # OpenBLAS copies must still end up at one thread
+    import os
+    import subprocess
+    import sys
+
+    from cosim.blas_threads import BLAS_THREAD_VARS
+
+    code = ("import sys\n"
+            "from cosim.blas_threads import one_blas_thread\n"
+            "assert 'numpy' not in sys.modules\n"
+            "from threadpoolctl import threadpool_info\n"
+            "with one_blas_thread():\n"
+            "    libs = [p for p in threadpool_info() if p['user_api'] == 'blas']\n"
+            "    print(len(libs), sorted({p['num_threads'] for p in libs}))\n")
+    env = {k: v for k, v in os.environ.items() if k not in BLAS_THREAD_VARS}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         check=True, cwd=tmp_path).stdout.split(maxsplit=1)
+    assert int(out[0]) >= 2 and out[1].strip() == "[1]"  # numpy's and scipy's, one thread each
 
 
 def test_previewed_force_errors_tolerate_a_cluster_of_noisy_points():
