@@ -47,7 +47,7 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -172,15 +172,40 @@ class _CallLog:
             setattr(pb, name, fn)
 
 
-def _record_run(config: RunConfig) -> tuple[list, np.ndarray, int]:
-    """Run once with the call log on; the log of the run loop, the final tcp, samples."""
+class _Recording(NamedTuple):
+    """What one recording run logged (see :func:`_record_run`)."""
+
+    calls: list
+    tcp: np.ndarray
+    samples: int
+    start: np.ndarray
+    setpoints: list[np.ndarray]
+
+
+def _record_run(config: RunConfig) -> _Recording:
+    """Run once with the call log on: the log of the run loop, the final tcp, the samples, and
+    the start position and every Cartesian set-point the master sent (for the scene floor)."""
     from cosim.master import run_loop
 
     with _CallLog() as log, _built(config) as (pair, world, slave, _):
+        start: list[np.ndarray] = []
+        setpoints: list[np.ndarray] = []
+        reset, set_setpoint = world.reset, world.set_setpoint
+
+        def logged_reset(xy: np.ndarray) -> None:
+            start.append(np.array(xy, float))
+            reset(xy)
+
+        def logged_setpoint(xy: np.ndarray) -> None:
+            setpoints.append(np.array(xy, float))
+            set_setpoint(xy)
+
+        world.reset, world.set_setpoint = logged_reset, logged_setpoint
         log.client = world.scene.client
         result = run_loop(config, pair, world, slave, None)
         log.client = None
-        return log.calls, np.array(world.tcp_xy(), float), result.samples
+        return _Recording(log.calls, np.array(world.tcp_xy(), float), result.samples, start[0],
+                          setpoints)
 
 
 def _replay(config: RunConfig, calls: list, queries: bool = False
@@ -233,28 +258,6 @@ def _with_client(name: str, args: tuple, kw: dict, cid: int) -> tuple[tuple, dic
     if pos is not None and len(args) > pos:
         return (*args[:pos], cid, *args[pos + 1:]), kw
     return args, {**kw, "physicsClientId": cid}
-
-
-def _record_setpoints(config: RunConfig) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
-    """Run once; the start position, every Cartesian set-point the master sent, the final tcp."""
-    from cosim.master import run_loop
-
-    with _built(config) as (pair, world, slave, _):
-        start: list[np.ndarray] = []
-        setpoints: list[np.ndarray] = []
-        reset, set_setpoint = world.reset, world.set_setpoint
-
-        def logged_reset(xy: np.ndarray) -> None:
-            start.append(np.array(xy, float))
-            reset(xy)
-
-        def logged_setpoint(xy: np.ndarray) -> None:
-            setpoints.append(np.array(xy, float))
-            set_setpoint(xy)
-
-        world.reset, world.set_setpoint = logged_reset, logged_setpoint
-        run_loop(config, pair, world, slave, None)
-        return start[0], setpoints, np.array(world.tcp_xy(), float)
 
 
 def _scene_replay(config: RunConfig, start: np.ndarray, setpoints: list[np.ndarray]
@@ -722,8 +725,7 @@ def bench(opts: BenchOptions | None = None, log: Callable[[str], None] | None = 
     _timed_run(_config(min(opts.duration, 0.3)))
 
     say("physics floor: recording the run's physics inputs")
-    calls, tcp_rec, n_rec = _record_run(config)
-    start, setpoints, tcp_sp = _record_setpoints(config)
+    calls, tcp_rec, n_rec, start, setpoints = _record_run(config)
     full, floor, steps, full_cpu, floor_cpu, interface, scene = [], [], [], [], [], [], []
     for i in range(opts.repeats):
         say(f"full run and replays {i + 1}/{opts.repeats}")
@@ -756,7 +758,7 @@ def bench(opts: BenchOptions | None = None, log: Callable[[str], None] | None = 
         "interface_floor_ratio": round(min(interface) / floor_s, 3),
         "scene_floor_s": round(min(scene), 4),
         "overhead_ratio_vs_scene": round(full_s / min(scene), 3),
-        "scene_replay_tcp_deviation_m": float(np.max(np.abs(tcp_scene - tcp_sp))),
+        "scene_replay_tcp_deviation_m": float(np.max(np.abs(tcp_scene - tcp_rec))),
         "queries_per_sample": {name: round(sum(1 for c in calls if c[0] == name) / n, 2)
                                for name in QUERY_CALLS if any(c[0] == name for c in calls)},
         "recorded_equals_timed_run": bool(n_rec == n and np.array_equal(tcp_rec, tcp_full)),

@@ -76,7 +76,7 @@ def test_bench_rejects_bad_options(capsys):
 
 def test_replay_of_the_recorded_physics_inputs_is_exact():
     config = RunConfig(duration=0.2)
-    calls, tcp, _ = _record_run(config)
+    calls, tcp, *_ = _record_run(config)
     names = {c[0] for c in calls}
     assert {"stepSimulation", "setJointMotorControlArray", "applyExternalForce"} <= names
     _, _, tcp_replay, _ = _replay(config, calls)
