@@ -224,9 +224,8 @@ def _replay(config: RunConfig, calls: list, queries: bool = False
     world = make_world(config, pair.arm)
     try:
         cid = world.scene.client
-        prepared = [(getattr(pb, name), _with_client(name, args, kw, cid))
+        prepared = [(getattr(pb, name), *_with_client(name, args, kw, cid))
                     for name, args, kw in calls if name in names]
-        prepared = [(fn, args, kw) for fn, (args, kw) in prepared]
         gc.collect()
         c0, t0 = time.process_time(), time.perf_counter()
         for fn, args, kw in prepared:
