@@ -41,7 +41,8 @@ motors are disabled by :class:`bullet_scene.robot.Robot`); pybullet's own motors
 Interface: the same as :class:`bullet_scene.position_controller.CartesianPositionController`
 (``reset``, ``set_setpoint``, ``substep``, ``substeps_per_sample``, ``configure_physics``).
 Per physics step: one ``getJointStates``, a few 6-vector numpy operations, one
-``setJointMotorControlArray``; per sample: one IK and one ``calculateInverseDynamics``.
+``setJointMotorControlArray``; per sample: one IK and one ``calculateInverseDynamics``, the
+whole set-point path in one C call where it was built (:data:`native_setpoint`, bit-identical).
 """
 
 from __future__ import annotations
@@ -53,6 +54,7 @@ from typing import Any
 import numpy as np
 from scipy import signal
 
+from bullet_scene import kinematics
 from bullet_scene.arm_params import ArmParams
 from bullet_scene.kinematics import Q_WORK, IKConfig, ik, ik_within_limits, wrist_from_tcp
 from bullet_scene.position_controller import SOLVER_RESIDUAL_THRESHOLD
@@ -60,7 +62,7 @@ from bullet_scene.puma560_data import MOTORS
 from bullet_scene.robot import Robot
 from controllers.errors import CosimError
 
-__all__ = ["GEAR", "PhysicalArmController", "friction_torque"]
+__all__ = ["GEAR", "PhysicalArmController", "friction_torque", "native_setpoint"]
 
 #: Gear ratios (motor / joint), Corke's ``G``.
 GEAR = np.array([m.G for m in MOTORS])
@@ -75,6 +77,17 @@ try:  # the compiled torque law (optional at build time; bit-identical to _torqu
     from bullet_scene._native.servo import servo_torques as _servo_torques
 except ImportError:  # pragma: no cover - no C compiler at install time
     _servo_refs = _servo_torques = None
+try:  # the compiled set-point path (optional at build time; bit-identical to set_setpoint's)
+    from bullet_scene._native.setpoint import arm_setpoint as _arm_setpoint
+    from bullet_scene._native.setpoint import setpoint_plan as _setpoint_plan
+except ImportError:  # pragma: no cover - no C compiler at install time
+    _arm_setpoint = _setpoint_plan = None
+
+#: The compiled set-point path, ``native_setpoint(ctrl, xyz, z) -> bool``, or None (not built):
+#: :meth:`PhysicalArmController.set_setpoint` for ``xyz`` (3 floats, ``z`` None) or ``(x, y)``
+#: at height ``z``, in one call; False, nothing changed, where the Python path must run
+#: (errors, the Python forms asked for; see ``bullet_scene/_native/setpoint.c``).
+native_setpoint = _arm_setpoint
 
 
 def _torque_law(states: Sequence, ref: Sequence[float], kv: Sequence[float], kpos: float,
@@ -143,8 +156,11 @@ class PhysicalArmController:
     q_reference : sequence of float
         Joint vector whose IK branch the controller uses (default ``Q_WORK``).
     native : bool
-        Use the compiled torque law (:mod:`bullet_scene._native.servo`) when it was built
-        (default); it gives the Python form's torques bit for bit, ~3x faster.
+        Use the compiled torque law (:mod:`bullet_scene._native.servo`) and the compiled
+        set-point path (:mod:`bullet_scene._native.setpoint`: IK, limits, reference shaping,
+        joint read and gravity feed-forward in one call) when they were built (default); they
+        give the Python forms' numbers bit for bit. Setting :attr:`native` to None later asks
+        for the Python forms of both.
     """
 
     def __init__(self, robot: Robot, params: ArmParams, T: float = 0.028,
@@ -182,7 +198,8 @@ class PhysicalArmController:
         self._q_reference = np.asarray(q_reference, dtype=float)
         self._config: IKConfig | None = None
         self._joints = list(robot.arm_joints)
-        self._setpoints: dict[int, np.ndarray] = {}
+        self._setpoints: dict[int, list[float]] = {}  # joint set-points by index, rad
+        self._native_plan: Any = None  # the compiled set-point path's constants (reset makes it)
         self._k = 0  # index of the next set-point
         self._refs = np.zeros((n, 6))
         self._ref_rows = self._refs.tolist()  # the same, as floats for the per-step servo
@@ -222,7 +239,7 @@ class PhysicalArmController:
         self._config = None
         q = self.ik(xyz)
         self.robot.reset_joints(q)
-        self._setpoints = {-1: q}
+        self._setpoints = {-1: q.tolist()}
         self._k = 0
         self._i = self.substeps_per_sample
         self._refs[:] = q
@@ -230,7 +247,34 @@ class PhysicalArmController:
         self._ie = [0.0] * 6
         self._zi = (-self._sa[1] * q).tolist()  # the smoothing filter at rest on q
         self._update_gravity(q)
+        self._native_plan = self._make_native_plan()
         return q
+
+    def _make_native_plan(self) -> Any:
+        """The compiled set-point path's constants after :meth:`reset` (None: the Python path).
+
+        The compiled path forms the wrist pose ``t0tcp T_tcp6`` itself, which is numpy's
+        product (a BLAS call, fused multiply-adds in an order of its own) bit for bit only
+        where every product in it is exact: a tcp rotation of exactly the identity and
+        ``T_tcp6``'s last row exactly ``(0, 0, 0, 1)`` (see ``bullet_scene/_native/setpoint.c``).
+        Any other tcp rotation runs the Python path.
+        """
+        t_tcp6 = kinematics._T_TCP6
+        if (_setpoint_plan is None or self._config is None
+                or self._t_tcp[:3, :3].tobytes() != np.eye(3).tobytes()  # +0.0 off-diagonal
+                or t_tcp6[3].tolist() != [0.0, 0.0, 0.0, 1.0]
+                or not np.all(np.isfinite(t_tcp6))):
+            return None
+        robot, cfg, n = self.robot, self._config, self.substeps_per_sample
+        pb = robot.pb
+        dh = (kinematics._D1, kinematics._D3, kinematics._A2, kinematics._L3, kinematics._BETA)
+        return _setpoint_plan(
+            cfg, cfg.right, cfg.elbow_up, cfg.wrist_pos, pb.getJointStates,
+            pb.calculateInverseDynamics if self.params.gravity_feedforward else None,
+            robot.body, self._joints, robot.cid, self._zeros, math.hypot,
+            robot.base_position.tolist(), t_tcp6[:3, :3].reshape(9).tolist(),
+            t_tcp6[:3, 3].tolist(), dh, kinematics._QLIM_LO, kinematics._QLIM_HI, n,
+            self._delay, self._b0, self._a1)
 
     def _update_gravity(self, q: np.ndarray) -> None:
         if self.params.gravity_feedforward:
@@ -238,7 +282,7 @@ class PhysicalArmController:
                 self.robot.body, [float(v) for v in q], self._zeros, self._zeros,
                 physicsClientId=self.robot.cid)]
 
-    def _setpoint(self, j: int) -> np.ndarray:
+    def _setpoint(self, j: int) -> list[float]:
         """Joint set-point ``j``; before the first one, the rest pose of :meth:`reset`."""
         return self._setpoints[max(j, -1)]
 
@@ -253,6 +297,8 @@ class PhysicalArmController:
         bullet_scene.kinematics.IKError
             If the set-point is out of reach or beyond the joint limits.
         """
+        if _arm_setpoint is not None and _arm_setpoint(self, xyz, None):
+            return  # the same in C, in one call (False: this set-point is the Python path's)
         if self._config is None:
             raise RuntimeError("call reset() before set_setpoint()")
         n = self.substeps_per_sample
@@ -262,7 +308,7 @@ class PhysicalArmController:
         if not all(map(math.isfinite, sp.tolist())):
             raise CosimError(f"set-point must be finite, got {xyz!r}")
         k = self._k
-        self._setpoints[k] = self.ik(sp)
+        self._setpoints[k] = self.ik(sp).tolist()
         self._k = k + 1
         # set-point j reaches the joint boards at step j n + delay and is interpolated from
         # set-point j - 1 over the next n steps: this sample's steps t0 .. t0 + n - 1 span the
@@ -271,8 +317,7 @@ class PhysicalArmController:
         j0, j1 = t0 // n, (t0 + n - 1) // n
         rows = [self._setpoint(v) for v in range(j0 - 1, j1 + 1)]
         if self.native is not None and _servo_refs is not None:  # the same in C
-            self._ref_rows, self._zi = _servo_refs([r.tolist() for r in rows], t0, n, self._zi,
-                                                   self._b0, self._a1)
+            self._ref_rows, self._zi = _servo_refs(rows, t0, n, self._zi, self._b0, self._a1)
         else:
             self._ref_rows, self._zi = self._shaped(rows, t0, j0)
         for old in [i for i in self._setpoints if -1 < i < k - 2 - self._delay // n]:
@@ -282,7 +327,7 @@ class PhysicalArmController:
         self._update_gravity([s[0] for s in states])
         self._i = 0
 
-    def _shaped(self, rows: list[np.ndarray], t0: int, j0: int) -> tuple[list, list]:
+    def _shaped(self, rows: list[list[float]], t0: int, j0: int) -> tuple[list, list]:
         """This sample's joint references (rad, one row per physics step) and the filter state.
 
         Step ``t = t0 + i`` interpolates linearly from set-point ``j - 1`` to ``j``,

@@ -53,7 +53,7 @@ import pybullet as _pybullet
 
 from bullet_scene.arm_stiffness import contact_stiffness_for_total, static_compliance
 from bullet_scene.contact import BulletContact, ContactState, EdgeContact
-from bullet_scene.joint_servo import PhysicalArmController
+from bullet_scene.joint_servo import PhysicalArmController, native_setpoint
 from bullet_scene.native_loop import native_contact_force, native_substeps
 from bullet_scene.position_controller import CartesianPositionController
 from bullet_scene.robot import Robot
@@ -323,7 +323,14 @@ class Scene:
         """Cartesian tcp set-point ``(x, y)`` (m, world) for the coming sample."""
         if not self._is_reset:
             raise CosimError("Scene.reset() must be called before set_setpoint()")
-        self.controller.set_setpoint(self._xyz(xy))
+        ctrl = self.controller
+        # the physical arm's whole set-point path in one C call where the controller is exactly
+        # ours (False: a case the Python path handles, its errors included)
+        if (native_setpoint is not None and type(ctrl) is PhysicalArmController
+                and "set_setpoint" not in ctrl.__dict__
+                and native_setpoint(ctrl, xy, self.tcp_height)):
+            return
+        ctrl.set_setpoint(self._xyz(xy))
 
     def _run_substeps(self) -> None:
         self.substeps.run(self._substeps)

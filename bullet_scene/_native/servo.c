@@ -78,9 +78,7 @@ static PyObject *servo_refs(PyObject *self, PyObject *args)
     }
     if (read6(zi_o, z, "zi")) return NULL;
     Py_ssize_t nrows = PyList_GET_SIZE(rows_o);
-    /* Python's floor division of t by n > 0 */
-#define FLOORDIV(t) ((t) >= 0 ? (t) / n : -((-(t) + n - 1) / n))
-    Py_ssize_t j0 = FLOORDIV(t0), j1 = FLOORDIV(t0 + n - 1);
+    Py_ssize_t j0 = floordiv(t0, n), j1 = floordiv(t0 + n - 1, n);
     if (nrows != j1 - j0 + 2) {
         PyErr_Format(PyExc_ValueError, "rows must hold the %zd set-points %zd..%zd",
                      j1 - j0 + 2, j0 - 1, j1);
@@ -91,22 +89,8 @@ static PyObject *servo_refs(PyObject *self, PyObject *args)
     PyObject *refs = NULL, *zf = NULL;
     for (Py_ssize_t r = 0; r < nrows; r++)
         if (read6(PyList_GET_ITEM(rows_o, r), rows[r], "set-point")) goto fail;
-    refs = PyList_New(n);
+    refs = shape_refs((const double (*)[NJ])rows, t0, n, z, b0, a1);
     if (!refs) goto fail;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        Py_ssize_t t = t0 + i, j = FLOORDIV(t);
-        double frac = (double)(t - j * n) / (double)n, y[NJ];
-        const double *a = rows[j - j0], *b = rows[j - j0 + 1];
-        for (int c = 0; c < NJ; c++) {
-            double lin = a[c] + frac * (b[c] - a[c]);
-            y[c] = z[c] + b0 * lin;
-            z[c] = lin * 0.0 - y[c] * a1;
-        }
-        PyObject *row = list6(y);
-        if (!row) goto fail;
-        PyList_SET_ITEM(refs, i, row);
-    }
-#undef FLOORDIV
     zf = list6(z);
     if (!zf) goto fail;
     PyMem_Free(rows);

@@ -12,7 +12,8 @@
  *     w = G qd;  th = tanh(w / w_s);  tau += -G (B w + (Tc_pos if w >= 0 else Tc_neg) th)
  *
  * with th from numpy's own tanh (called on a float64 array of 6, in place: numpy's SIMD tanh
- * may differ from the C library's in the last bit).
+ * may differ from the C library's in the last bit); and a sample's reference shaping
+ * (shape_refs), shared by servo.c's servo_refs and setpoint.c's arm_setpoint.
  */
 #ifndef SERVO_LAW_H
 #define SERVO_LAW_H
@@ -155,6 +156,43 @@ static PyObject *list6(const double *v)
         PyList_SET_ITEM(l, j, x);
     }
     return l;
+}
+
+/* Python's floor division of t by n > 0 */
+static inline Py_ssize_t floordiv(Py_ssize_t t, Py_ssize_t n)
+{
+    return t >= 0 ? t / n : -((-t + n - 1) / n);
+}
+
+/* One sample's joint references (servo.servo_refs, PhysicalArmController._shaped): step i
+ * (t = t0 + i) interpolates linearly from set-point j - 1 to j, j = floor(t / n), at frac =
+ * (t - j n) / n, smoothed as scipy.signal.lfilter([b0], [1, a1]) runs it (direct form II
+ * transposed, b padded with a zero):
+ *
+ *     lin = a + frac (b - a);  y = z + b0 lin;  z = lin 0.0 - y a1
+ *
+ * rows: the set-points j0 - 1 .. j1, j0 = floor(t0 / n); z: the filter state, updated in
+ * place. Returns n lists of 6 (NULL with an exception set on failure). */
+static inline PyObject *shape_refs(const double (*rows)[NJ], Py_ssize_t t0, Py_ssize_t n,
+                                   double *z, double b0, double a1)
+{
+    Py_ssize_t j0 = floordiv(t0, n);
+    PyObject *refs = PyList_New(n);
+    if (!refs) return NULL;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        Py_ssize_t t = t0 + i, j = floordiv(t, n);
+        double frac = (double)(t - j * n) / (double)n, y[NJ];
+        const double *a = rows[j - j0], *b = rows[j - j0 + 1];
+        for (int c = 0; c < NJ; c++) {
+            double lin = a[c] + frac * (b[c] - a[c]);
+            y[c] = z[c] + b0 * lin;
+            z[c] = lin * 0.0 - y[c] * a1;
+        }
+        PyObject *row = list6(y);
+        if (!row) { Py_DECREF(refs); return NULL; }
+        PyList_SET_ITEM(refs, i, row);
+    }
+    return refs;
 }
 
 /* write six floats into an existing list of 6 */
