@@ -201,8 +201,10 @@ class PhysicalArmController:
         self._setpoints: dict[int, list[float]] = {}  # joint set-points by index, rad
         self._native_plan: Any = None  # the compiled set-point path's constants (reset makes it)
         self._k = 0  # index of the next set-point
-        self._refs = np.zeros((n, 6))
-        self._ref_rows = self._refs.tolist()  # the same, as floats for the per-step servo
+        self._refs = np.zeros((n, 6))  # the compiled set-point path writes its references here
+        # this sample's joint references, one row of 6 per physics step (rad): lists of floats
+        # (the Python path) or _refs itself (the compiled path); the servo reads either
+        self._ref_rows: list[list[float]] | np.ndarray = self._refs.tolist()
         self._i = n
         self._gravity = [0.0] * 6
         self._zeros = [0.0] * 6
@@ -271,7 +273,7 @@ class PhysicalArmController:
         return _setpoint_plan(
             cfg, cfg.right, cfg.elbow_up, cfg.wrist_pos, pb.getJointStates,
             pb.calculateInverseDynamics if self.params.gravity_feedforward else None,
-            robot.body, self._joints, robot.cid, self._zeros, math.hypot,
+            robot.body, self._joints, robot.cid, self._zeros, math.hypot, self._refs,
             robot.base_position.tolist(), t_tcp6[:3, :3].reshape(9).tolist(),
             t_tcp6[:3, 3].tolist(), dh, kinematics._QLIM_LO, kinematics._QLIM_HI, n,
             self._delay, self._b0, self._a1)
@@ -360,7 +362,10 @@ class PhysicalArmController:
         """
         i = self._i
         n = self.substeps_per_sample
-        ref = self._ref_rows[i if i < n else n - 1]
+        rows = self._ref_rows
+        ref = rows[i if i < n else n - 1]
+        if type(rows) is not list:  # the compiled set-point path's array: plain floats
+            ref = ref.tolist()
         self._i = i + 1
         robot = self.robot
         pb = robot.pb

@@ -36,8 +36,10 @@ _STATE = ("_setpoints", "_k", "_i", "_zi", "_ref_rows", "_gravity")
 
 def _state(ctrl):
     # repr: every bit, -0.0 too; the set-points as floats whatever their container
+    # and the references as floats whether the lists of the Python path or the C path's array
     return repr([{k: [float(v) for v in q] for k, q in ctrl._setpoints.items()}]
-                + [getattr(ctrl, a) for a in _STATE[1:]])
+                + [np.asarray(v).tolist() if a == "_ref_rows" else v
+                   for a, v in ((a, getattr(ctrl, a)) for a in _STATE[1:])])
 
 
 def _restore(ctrl, saved):
@@ -246,3 +248,27 @@ def test_the_scene_takes_the_c_path_and_keeps_its_own_errors(monkeypatch):
         ctrl.set_setpoint = lambda xyz: (seen.append(xyz), orig(xyz))
         scene.set_setpoint(start)
         assert len(seen) == 1 and ctrl._i == 0
+
+
+def test_the_compiled_loop_reads_the_references_as_lists_or_the_array():
+    """The sub-step loop reads the C path's array of references as it reads the Python path's
+    lists (the same torques and integral, bit for bit), and refuses other arrays."""
+    from bullet_scene._native.substeps import run_substeps
+
+    rng = np.random.default_rng(7)
+    rows = rng.normal(size=(4, 6))
+    st = [(0.1 * j, 0.01 * j, (0.0,) * 6, 0.0) for j in range(6)]
+
+    def servo(r, ie):
+        return (lambda b, j, physicsClientId: st, lambda *a, **k: None, 0, list(range(6)), 2, r,
+                1, [10.0] * 6, 20.0, 5.0, ie, [0.5] * 6, [100.0] * 6, 0.001, None)
+
+    out = []
+    for r in (rows.tolist(), rows):
+        ie = [0.0] * 6
+        tau, _ = run_substeps(5, servo(r, ie), None, None, lambda physicsClientId: None, 0)
+        out.append(repr((tau, ie)))
+    assert out[0] == out[1]
+    for bad in (rows.astype(np.float32), rows[:, :5].copy(), rows[:, ::2], np.zeros((0, 6))):
+        with pytest.raises(TypeError, match="ref_rows must be"):
+            run_substeps(1, servo(bad, [0.0] * 6), None, None, lambda physicsClientId: None, 0)

@@ -164,34 +164,45 @@ static inline Py_ssize_t floordiv(Py_ssize_t t, Py_ssize_t n)
     return t >= 0 ? t / n : -((-t + n - 1) / n);
 }
 
-/* One sample's joint references (servo.servo_refs, PhysicalArmController._shaped): step i
- * (t = t0 + i) interpolates linearly from set-point j - 1 to j, j = floor(t / n), at frac =
- * (t - j n) / n, smoothed as scipy.signal.lfilter([b0], [1, a1]) runs it (direct form II
- * transposed, b padded with a zero):
+/* One sample's joint references (servo.servo_refs, PhysicalArmController._shaped) into out
+ * (n rows of 6): step i (t = t0 + i) interpolates linearly from set-point j - 1 to j,
+ * j = floor(t / n), at frac = (t - j n) / n, smoothed as scipy.signal.lfilter([b0], [1, a1])
+ * runs it (direct form II transposed, b padded with a zero):
  *
  *     lin = a + frac (b - a);  y = z + b0 lin;  z = lin 0.0 - y a1
  *
  * rows: the set-points j0 - 1 .. j1, j0 = floor(t0 / n); z: the filter state, updated in
- * place. Returns n lists of 6 (NULL with an exception set on failure). */
-static inline PyObject *shape_refs(const double (*rows)[NJ], Py_ssize_t t0, Py_ssize_t n,
-                                   double *z, double b0, double a1)
+ * place. */
+static inline void shape_into(const double (*rows)[NJ], Py_ssize_t t0, Py_ssize_t n, double *z,
+                              double b0, double a1, double (*out)[NJ])
 {
     Py_ssize_t j0 = floordiv(t0, n);
-    PyObject *refs = PyList_New(n);
-    if (!refs) return NULL;
     for (Py_ssize_t i = 0; i < n; i++) {
         Py_ssize_t t = t0 + i, j = floordiv(t, n);
-        double frac = (double)(t - j * n) / (double)n, y[NJ];
+        double frac = (double)(t - j * n) / (double)n, *y = out[i];
         const double *a = rows[j - j0], *b = rows[j - j0 + 1];
         for (int c = 0; c < NJ; c++) {
             double lin = a[c] + frac * (b[c] - a[c]);
             y[c] = z[c] + b0 * lin;
             z[c] = lin * 0.0 - y[c] * a1;
         }
-        PyObject *row = list6(y);
-        if (!row) { Py_DECREF(refs); return NULL; }
-        PyList_SET_ITEM(refs, i, row);
     }
+}
+
+/* the same as n lists of 6 (NULL with an exception set on failure) */
+static inline PyObject *shape_refs(const double (*rows)[NJ], Py_ssize_t t0, Py_ssize_t n,
+                                   double *z, double b0, double a1)
+{
+    double (*y)[NJ] = PyMem_Malloc(sizeof(double[NJ]) * (size_t)n);
+    if (!y) return PyErr_NoMemory();
+    shape_into(rows, t0, n, z, b0, a1, y);
+    PyObject *refs = PyList_New(n);
+    for (Py_ssize_t i = 0; refs && i < n; i++) {
+        PyObject *row = list6(y[i]);
+        if (!row) Py_CLEAR(refs);
+        else PyList_SET_ITEM(refs, i, row);
+    }
+    PyMem_Free(y);
     return refs;
 }
 

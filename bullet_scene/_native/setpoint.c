@@ -13,7 +13,9 @@
  *    by the 2 pi multiple nearest the previous set-point, Python's round-half-even round()),
  * 3. the joint-limit check (kinematics.ik_within_limits),
  * 4. the set-point bookkeeping (ctrl._setpoints, ctrl._k, the old set-points dropped),
- * 5. the reference shaping (servo_law.h's shape_refs: ctrl._ref_rows, ctrl._zi),
+ * 5. the reference shaping (servo_law.h's shape_into), written into the plan's float64 array of
+ *    n rows of 6 (ctrl._refs, which becomes ctrl._ref_rows: the compiled sub-step loop and
+ *    PhysicalArmController.substep read either form) and ctrl._zi,
  * 6. the joint read (getJointStates) and the gravity feed-forward (calculateInverseDynamics
  *    at the joint angles read: ctrl._gravity), both through the robot's pybullet object with the
  *    Python path's arguments, and ctrl._i = 0.
@@ -43,7 +45,8 @@
 #define NKEEP 16 /* old set-points dropped per scan of the dict (it holds a handful) */
 
 typedef struct {
-    PyObject *config, *get_states, *inv_dyn, *body, *joints, *cid, *zeros, *hypot, *kwnames;
+    PyObject *config, *get_states, *inv_dyn, *body, *joints, *cid, *zeros, *hypot, *refs;
+    PyObject *kwnames;
     double base[3], rot[3][3], off[3], lo[NJ], hi[NJ];
     double d1, d3, a2, l3, beta, b0, a1;
     int right, elbow_up, wrist_pos;
@@ -64,6 +67,7 @@ static void plan_free(PyObject *capsule)
     Py_XDECREF(p->cid);
     Py_XDECREF(p->zeros);
     Py_XDECREF(p->hypot);
+    Py_XDECREF(p->refs);
     Py_XDECREF(p->kwnames);
     PyMem_Free(p);
 }
@@ -85,18 +89,33 @@ static int readn(PyObject *seq, double *out, Py_ssize_t m, const char *what)
     return 0;
 }
 
+/* the references' array: 1 and view held if it is a writable C-contiguous float64 array of n
+ * rows of 6, else 0 (no exception left) */
+static int refs_view(PyObject *refs, Py_ssize_t n, Py_buffer *view)
+{
+    if (PyObject_GetBuffer(refs, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | PyBUF_WRITABLE) < 0) {
+        PyErr_Clear();
+        return 0;
+    }
+    if (view->itemsize == (Py_ssize_t)sizeof(double) && view->format && !strcmp(view->format, "d")
+        && view->len == n * NJ * (Py_ssize_t)sizeof(double))
+        return 1;
+    PyBuffer_Release(view);
+    return 0;
+}
+
 /* setpoint_plan(config, right, elbow_up, wrist_pos, get_states, inv_dyn, body, joints, cid,
- *               zeros, hypot, base, rot, off, dh, lo, hi, n, delay, b0, a1) -> capsule */
+ *               zeros, hypot, refs, base, rot, off, dh, lo, hi, n, delay, b0, a1) -> capsule */
 static PyObject *setpoint_plan(PyObject *self, PyObject *args)
 {
-    PyObject *config, *get_states, *inv_dyn, *body, *joints, *cid, *zeros, *hypot;
+    PyObject *config, *get_states, *inv_dyn, *body, *joints, *cid, *zeros, *hypot, *refs;
     PyObject *base_o, *rot_o, *off_o, *dh_o, *lo_o, *hi_o;
     int right, elbow_up, wrist_pos;
     Py_ssize_t n, delay;
     double b0, a1, rot[9], dh[5];
     (void)self;
-    if (!PyArg_ParseTuple(args, "OpppOOOOOOOOOOOOOnndd", &config, &right, &elbow_up, &wrist_pos,
-                          &get_states, &inv_dyn, &body, &joints, &cid, &zeros, &hypot, &base_o,
+    if (!PyArg_ParseTuple(args, "OpppOOOOOOOOOOOOOOnndd", &config, &right, &elbow_up, &wrist_pos,
+                          &get_states, &inv_dyn, &body, &joints, &cid, &zeros, &hypot, &refs, &base_o,
                           &rot_o, &off_o, &dh_o, &lo_o, &hi_o, &n, &delay, &b0, &a1))
         return NULL;
     if (n < 1) {
@@ -108,6 +127,12 @@ static PyObject *setpoint_plan(PyObject *self, PyObject *args)
         PyErr_SetString(PyExc_TypeError, "get_states, hypot and inv_dyn (or None) must be callable");
         return NULL;
     }
+    Py_buffer view;
+    if (!refs_view(refs, n, &view)) {
+        PyErr_SetString(PyExc_TypeError, "refs must be a writable float64 array of n rows of 6");
+        return NULL;
+    }
+    PyBuffer_Release(&view);
     Plan *p = PyMem_Calloc(1, sizeof(Plan));
     if (!p) return PyErr_NoMemory();
     if (readn(base_o, p->base, 3, "base") || readn(rot_o, rot, 9, "rot")
@@ -122,13 +147,13 @@ static PyObject *setpoint_plan(PyObject *self, PyObject *args)
     p->d1 = dh[0]; p->d3 = dh[1]; p->a2 = dh[2]; p->l3 = dh[3]; p->beta = dh[4];
     p->right = right; p->elbow_up = elbow_up; p->wrist_pos = wrist_pos;
     p->n = n; p->delay = delay; p->b0 = b0; p->a1 = a1;
-    PyObject *own[] = {config, get_states, inv_dyn, body, joints, cid, zeros, hypot};
+    PyObject *own[] = {config, get_states, inv_dyn, body, joints, cid, zeros, hypot, refs};
     PyObject **dst[] = {&p->config, &p->get_states, &p->inv_dyn, &p->body, &p->joints, &p->cid,
-                        &p->zeros, &p->hypot};
-    for (int i = 0; i < 8; i++) { Py_INCREF(own[i]); *dst[i] = own[i]; }
+                        &p->zeros, &p->hypot, &p->refs};
+    for (int i = 0; i < 9; i++) { Py_INCREF(own[i]); *dst[i] = own[i]; }
     PyObject *cap = PyCapsule_New(p, PLAN, plan_free);
     if (!cap) {
-        for (int i = 0; i < 8; i++) Py_DECREF(own[i]);
+        for (int i = 0; i < 9; i++) Py_DECREF(own[i]);
         Py_DECREF(p->kwnames);
         PyMem_Free(p);
     }
@@ -312,14 +337,18 @@ static PyObject *arm_setpoint(PyObject *self, PyObject *args)
     }
     GET(zi_o, "_zi");
     if (read6(zi_o, zs, "zi")) goto fail;
+    Py_buffer view;
+    if (!refs_view(p->refs, n, &view)) goto done; /* held elsewhere, resized: Python's turn */
     /* from here on, the state changes in the Python path's order */
     PyObject *key = PyLong_FromSsize_t(k), *row = list6(q);
     rc = key && row ? PyDict_SetItem(sps, key, row) : -1;
     Py_XDECREF(key);
     Py_XDECREF(row);
-    if (rc < 0 || set_attr(ctrl, "_k", PyLong_FromSsize_t(k + 1)) < 0) goto fail;
-    if (set_attr(ctrl, "_ref_rows", shape_refs((const double (*)[NJ])rows, t0, n, zs, p->b0, p->a1))
-        || set_attr(ctrl, "_zi", list6(zs)))
+    if (rc == 0) rc = set_attr(ctrl, "_k", PyLong_FromSsize_t(k + 1));
+    if (rc == 0) shape_into((const double (*)[NJ])rows, t0, n, zs, p->b0, p->a1, view.buf);
+    PyBuffer_Release(&view);
+    if (rc < 0 || PyObject_SetAttrString(ctrl, "_ref_rows", p->refs) < 0
+        || set_attr(ctrl, "_zi", list6(zs)) < 0)
         goto fail;
     /* drop the set-points -1 < i < k - 2 - delay // n (in rounds of NKEEP: a handful) */
     Py_ssize_t cut = k - 2 - floordiv(p->delay, n), old[NKEEP], nold;
@@ -399,7 +428,7 @@ out:
 static PyMethodDef methods[] = {
     {"setpoint_plan", setpoint_plan, METH_VARARGS,
      "setpoint_plan(config, right, elbow_up, wrist_pos, get_states, inv_dyn, body, joints, cid, "
-     "zeros, hypot, base, rot, off, dh, lo, hi, n, delay, b0, a1) -> plan: the constants of "
+     "zeros, hypot, refs, base, rot, off, dh, lo, hi, n, delay, b0, a1) -> plan: the constants of "
      "arm_setpoint for one controller after its reset (see bullet_scene.joint_servo)."},
     {"arm_setpoint", arm_setpoint, METH_VARARGS,
      "arm_setpoint(ctrl, xyz, z) -> bool: PhysicalArmController.set_setpoint in one call "

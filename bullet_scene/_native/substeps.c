@@ -14,7 +14,8 @@
  * CPython's.
  *
  * servo: (get_states, set_torques, body, joints, torque_mode, ref_rows, i0, kv, kpos, ki, ie,
- *         grav, tmax, dt, friction); ie (a list of 6) is updated in place.
+ *         grav, tmax, dt, friction); ie (a list of 6) is updated in place; ref_rows a list of
+ *         rows of 6 or a float64 array of them (the compiled set-point path's).
  * contact: (get_link_state, apply_force, body, centre_link, roller_link, world_frame,
  *           uses_velocity, k, c, mu, slip_speed, radius, cos_merge, margin, ref, cand,
  *           reselect, (SegmentFloats, ArcFloats, Corner), hypot);
@@ -298,23 +299,48 @@ typedef struct {
     PyObject *get_states, *set_torques, *body, *joints, *mode, *rows, *ie_o;
     Py_ssize_t i0, nrows;
     double kv[NJ], kpos, ki, ie[NJ], grav[NJ], tmax[NJ], dt, tau[NJ];
-    int friction;
+    int friction, have_rows_view;
     Friction fr;
+    Py_buffer rows_view; /* ref_rows as a float64 array of rows of 6 (the compiled set-point) */
 } Servo;
+
+static void servo_close(Servo *S)
+{
+    if (S->friction) friction_close(&S->fr);
+    S->friction = 0;
+    if (S->have_rows_view) PyBuffer_Release(&S->rows_view);
+    S->have_rows_view = 0;
+}
+
+/* ref_rows: a non-empty list of rows, or a C-contiguous float64 array of rows of 6 */
+static int servo_rows(Servo *S)
+{
+    if (PyList_Check(S->rows)) {
+        S->nrows = PyList_GET_SIZE(S->rows);
+        if (S->nrows >= 1) return 0;
+    } else if (PyObject_CheckBuffer(S->rows)
+               && PyObject_GetBuffer(S->rows, &S->rows_view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) == 0) {
+        S->have_rows_view = 1;
+        Py_buffer *v = &S->rows_view;
+        S->nrows = v->len / (Py_ssize_t)(NJ * sizeof(double));
+        if (v->itemsize == (Py_ssize_t)sizeof(double) && v->format && !strcmp(v->format, "d")
+            && S->nrows >= 1 && v->len == S->nrows * (Py_ssize_t)(NJ * sizeof(double)))
+            return 0;
+    }
+    PyErr_Clear();
+    PyErr_SetString(PyExc_TypeError,
+                    "ref_rows must be a non-empty list or a float64 array of rows of 6");
+    return -1;
+}
 
 static int servo_open(PyObject *t, Servo *S)
 {
     PyObject *kv_o, *grav_o, *tmax_o, *fric;
-    S->friction = 0;
+    S->friction = S->have_rows_view = 0;
     if (!PyArg_ParseTuple(t, "OOOOOOnOddOOOdO", &S->get_states, &S->set_torques, &S->body,
                           &S->joints, &S->mode, &S->rows, &S->i0, &kv_o, &S->kpos, &S->ki,
                           &S->ie_o, &grav_o, &tmax_o, &S->dt, &fric))
         return -1;
-    if (!PyList_Check(S->rows) || PyList_GET_SIZE(S->rows) < 1) {
-        PyErr_SetString(PyExc_TypeError, "ref_rows must be a non-empty list");
-        return -1;
-    }
-    S->nrows = PyList_GET_SIZE(S->rows);
     if (!PyList_Check(S->ie_o) || PyList_GET_SIZE(S->ie_o) != NJ) {
         PyErr_SetString(PyExc_TypeError, "ie must be a list of 6 floats");
         return -1;
@@ -326,6 +352,10 @@ static int servo_open(PyObject *t, Servo *S)
         if (friction_open(fric, &S->fr) < 0) return -1;
         S->friction = 1;
     }
+    if (servo_rows(S) < 0) {
+        servo_close(S);
+        return -1;
+    }
     return 0;
 }
 
@@ -334,7 +364,10 @@ static int servo_step(Servo *S, Py_ssize_t i, PyObject *cid)
 {
     double ref[NJ], q[NJ], qd[NJ];
     Py_ssize_t row = i < S->nrows ? i : S->nrows - 1;
-    if (read6(PyList_GET_ITEM(S->rows, row), ref, "ref") < 0) return -1;
+    if (S->have_rows_view)
+        memcpy(ref, (const double *)S->rows_view.buf + row * NJ, sizeof ref);
+    else if (read6(PyList_GET_ITEM(S->rows, row), ref, "ref") < 0)
+        return -1;
     PyObject *a[5] = {S->body, S->joints, cid};
     PyObject *states = PyObject_Vectorcall(S->get_states, a, 2, S_pcid);
     if (!states) return -1;
@@ -450,7 +483,7 @@ done:;
         Py_XDECREF(tau);
         Py_XDECREF(last);
     }
-    if (have_servo && S.friction) friction_close(&S.fr);
+    if (have_servo) servo_close(&S);
     if (have_contact) Py_XDECREF(C.cand);
     return out;
 }
