@@ -22,7 +22,7 @@ def scene_config(config: RunConfig, arm: ArmModel, gui: bool = False) -> SceneCo
     """The scene settings of a run (the one place a RunConfig becomes a SceneConfig)."""
     return SceneConfig(physics_dt=config.physics_dt, sample_time=config.T, stiffness=config.Kt,
                        friction=config.friction, roller_friction=config.roller_friction,
-                       force_noise_std=config.noise, preview_noise_std=config.preview_noise,
+                       force_noise_std=config.white_noise, preview_noise_std=config.preview_noise,
                        seed=config.seed, arm_model=arm, smoothing_mm=config.smoothing_mm,
                        arm=config.arm, arm_params=config.arm_params,
                        force_noise=force_noise_for(config),

@@ -23,6 +23,8 @@ WORLDS = ("bullet", "model")
 NOISE_MODELS = ("white", "jr3")
 LOOKAHEADS = ("tangent", "predicted")
 ARMS = ("physical", "ideal")
+#: the white noise model's level when none is given, N per axis per reading
+DEFAULT_WHITE_NOISE = 0.2
 
 
 def default_roller_friction(world: str, friction: float = 0.0) -> float:
@@ -56,8 +58,11 @@ class RunConfig:
     plant: str = "paper"
     f_d: float = DEFAULT_FD
     Kt: float = DEFAULT_KT
-    #: white sensor noise, N per axis per reading (``noise_model="white"`` only)
-    noise: float = 0.2
+    #: white sensor noise, N per axis per reading: the ``noise_model="white"`` level only (None:
+    #: :data:`DEFAULT_WHITE_NOISE` with the white model, resolved on construction; it must stay
+    #: None with the jr3 model, whose noise is its sensor_* fields: a level given there is refused,
+    #: not silently unused)
+    noise: float | None = None
     preview_noise: float = 0.0
     friction: float = 0.0
     #: the roller's rolling coefficient; None: the world's default (:func:`default_roller_friction`:
@@ -106,6 +111,8 @@ class RunConfig:
         if self.roller_friction is None and self.world in WORLDS:
             friction = self.friction if isinstance(self.friction, int | float) else 0.0
             object.__setattr__(self, "roller_friction", default_roller_friction(self.world, friction))
+        if self.noise is None and self.noise_model == "white":
+            object.__setattr__(self, "noise", DEFAULT_WHITE_NOISE)
         # the checks in their order (the first problem found is the one reported)
         self._check_numbers()
         self._check_sensing()
@@ -131,6 +138,8 @@ class RunConfig:
                            ("settle_time", "s"), ("start_s", "m"), ("end_margin", "m"),
                            ("approach_gap", "m"), ("normal_filter", "s")):
             v = getattr(self, name)
+            if v is None and name == "noise":  # the jr3 model's (checked with the sensing)
+                continue
             if not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
                 raise CosimError(f"{name} must be finite and >= 0{' ' + unit if unit else ''}, "
                                  f"got {v!r}")
@@ -142,6 +151,11 @@ class RunConfig:
         if self.noise_model not in NOISE_MODELS:
             raise CosimError(f"unknown noise model {self.noise_model!r}: "
                              f"use one of {', '.join(NOISE_MODELS)}")
+        if self.noise_model != "white" and self.noise is not None:
+            raise CosimError(f"noise = {self.noise:g} N is the white noise model's level, but the "
+                             f"noise model is {self.noise_model}: set noise_model='white' "
+                             "(--noise-model white), or the sensor_* fields (--sensor-*) for the "
+                             f"{self.noise_model} model")
         _finite_positive("sensor_full_scale", self.sensor_full_scale, "N")
         if not (isinstance(self.sensor_noise_counts, int | float) and math.isfinite(self.sensor_noise_counts)
                 and self.sensor_noise_counts >= 0):
@@ -221,6 +235,11 @@ class RunConfig:
         return "low-pass" if self.normal_filter > 0 else "per-sample"
 
     @property
+    def white_noise(self) -> float:
+        """The white noise level the worlds add, N per axis per reading (0 unless ``white``)."""
+        return self.noise if self.noise_model == "white" and self.noise is not None else 0.0
+
+    @property
     def substeps(self) -> int:
         """Physics steps per controller sample."""
         return round(self.T / self.physics_dt)
@@ -234,11 +253,14 @@ class RunConfig:
 
         A roller friction equal to the default of this config's world (and sliding friction)
         follows a change of either: ``RunConfig().with_(world="model")`` is frictionless, as
-        ``RunConfig(world="model")`` is.
+        ``RunConfig(world="model")`` is. So does the default white noise level a change of the
+        noise model: ``RunConfig(noise_model="white").with_(noise_model="jr3")`` is valid.
         """
         if ("world" in changes or "friction" in changes) and "roller_friction" not in changes:
             if self.roller_friction == default_roller_friction(self.world, self.friction):
                 changes["roller_friction"] = None
+        if "noise_model" in changes and "noise" not in changes and self.noise == DEFAULT_WHITE_NOISE:
+            changes["noise"] = None  # the default level follows the model, as it is set
         return replace(self, **changes)
 
 

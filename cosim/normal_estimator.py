@@ -144,7 +144,7 @@ def normal_estimator_for(config: RunConfig, contour: Workpiece, s_stop: float,
     tau = config.normal_filter
     if kind == "balanced":
         kappa = max_curvature(contour, config.start_s, s_stop, radius)
-        tau = balanced_tau(reading_noise_std(config.noise_model, T=config.T, std=config.noise,
+        tau = balanced_tau(reading_noise_std(config.noise_model, T=config.T, std=config.white_noise,
                                              full_scale=config.sensor_full_scale,
                                              noise_counts=config.sensor_noise_counts,
                                              stage=config.sensor_filter),

@@ -70,7 +70,7 @@ def make_world(config: RunConfig, arm: ArmModel, gui: bool = False, pybullet: An
                             corner_radius=config.corner_radius).transformed(
             DEFAULT_EDGE_ORIGIN, DEFAULT_EDGE_YAW)
         radius = {} if config.roller_radius is None else {"roller_radius": config.roller_radius}
-        return ModelWorld(wp, arm, config.Kt, noise=config.noise, preview_noise=config.preview_noise,
+        return ModelWorld(wp, arm, config.Kt, noise=config.white_noise, preview_noise=config.preview_noise,
                           seed=config.seed, force_noise=force_noise_for(config), **radius)
     from cosim.bullet_world import BulletWorld
 

@@ -69,3 +69,29 @@ def test_the_default_sensor_is_the_jr3_model() -> None:
 def test_a_white_noise_level_with_the_jr3_model_is_refused(capsys) -> None:
     refused(capsys, ["run", "--noise", "0.2", "--out", "x.csv"], "--noise 0.2", "--noise-model white")
     refused(capsys, ["sweep", "--noises", "0.1,0.2"], "--noises", "--noise-model white")
+
+
+def test_a_white_noise_level_given_to_a_jr3_config_is_refused_not_ignored() -> None:
+    from controllers.errors import CosimError
+
+    assert RunConfig().noise is None and RunConfig().white_noise == 0.0
+    assert RunConfig(noise_model="white").noise == RunConfig(noise_model="white").white_noise == 0.2
+    for level in (0.0, 0.2, 0.5):  # the default level too: under jr3 no level is used
+        with pytest.raises(CosimError, match=r"white noise model's level.*noise_model='white'"):
+            RunConfig(noise=level)
+    with pytest.raises(CosimError, match="noise must be finite"):  # the value's own check first
+        RunConfig(noise=float("nan"))
+    # a change of model takes the default level along, an explicit one is not dropped silently
+    assert RunConfig().with_(noise_model="white").noise == 0.2
+    assert RunConfig(noise_model="white").with_(noise_model="jr3").noise is None
+    with pytest.raises(CosimError, match="white noise model's level"):
+        RunConfig(noise_model="white", noise=0.5).with_(noise_model="jr3")
+
+
+def test_the_plant_fmu_leaves_the_noise_level_to_the_model() -> None:
+    generic = {p.name: p for p in config_parameters()}["noise"]
+    assert generic.start == WORLD_DEFAULT < 0 and not generic.optional
+    jr3 = {p.name: p for p in config_parameters(RunConfig())}["noise"]
+    assert jr3.start == WORLD_DEFAULT  # unset under jr3: not 0, which would be refused
+    white = {p.name: p for p in config_parameters(RunConfig(noise_model="white", noise=0.3))}
+    assert white["noise"].start == 0.3

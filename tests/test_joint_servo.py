@@ -221,9 +221,9 @@ def test_sidecar_names_the_arm_and_its_parameter_digest(tmp_path):
     from cosim.runner import execute
 
     out = tmp_path / "r.csv"
-    execute(RunConfig(contour="straight", duration=0.2, noise=0.0), out)
+    execute(RunConfig(contour="straight", duration=0.2, noise_model="white", noise=0.0), out)
     arm = json.loads(out.with_suffix(".json").read_text())["arm"]
     assert arm == {"name": "physical", "params_file": str(DEFAULT_PARAMS_FILE),
                    "sha256": params_digest(DEFAULT_PARAMS_FILE)}
-    execute(RunConfig(contour="straight", duration=0.2, noise=0.0, arm="ideal"), out)
+    execute(RunConfig(contour="straight", duration=0.2, noise_model="white", noise=0.0, arm="ideal"), out)
     assert json.loads(out.with_suffix(".json").read_text())["arm"]["name"] == "ideal"

@@ -25,7 +25,7 @@ def test_scene_config_validates_once_and_types_the_arm():
 def test_bullet_world_hands_the_scene_one_config():
     from cosim.bullet_world import BulletWorld
 
-    run = RunConfig(contour="straight", friction=0.1, noise=0.3, seed=4)
+    run = RunConfig(contour="straight", friction=0.1, noise_model="white", noise=0.3, seed=4)
     world = BulletWorld(run, PAPER_ARM)
     try:
         cfg = world.scene.config

@@ -7,7 +7,7 @@ import math
 
 from controllers.errors import CosimError
 from controllers.paper import PAPER_NP, PAPER_RHO
-from cosim.config import RunConfig
+from cosim.config import DEFAULT_WHITE_NOISE, RunConfig
 from cosim.normal_estimator import KINDS
 
 
@@ -20,7 +20,7 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rho", type=float, default=PAPER_RHO, help=f"rho = Q/R (default {PAPER_RHO:g})")
     p.add_argument("--noise", type=float, default=None,
                    help="--noise-model white: force-sensor noise std per axis, N "
-                   f"(default {RunConfig.noise})")
+                   f"(default {DEFAULT_WHITE_NOISE})")
     p.add_argument("--lookahead", choices=("tangent", "predicted"), default=RunConfig.lookahead,
                    help="preview centres along the current tangent (default) or along the tool's "
                    "path predicted by the arm model from the planned tangential set-points")
@@ -105,7 +105,7 @@ def _white_noise(args: argparse.Namespace) -> float:
         raise CosimError(f"--noise {args.noise:g} is the white noise model's level, but the noise "
                          f"model is {args.noise_model}: add --noise-model white (or use --sensor-* "
                          "for the jr3 model)")
-    return RunConfig.noise if args.noise is None else args.noise
+    return args.noise  # None: the model's own (RunConfig resolves it)
 
 
 def config_from_args(args: argparse.Namespace, **override: object) -> RunConfig:

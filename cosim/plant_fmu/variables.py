@@ -51,7 +51,8 @@ PARAMETER_DOCS: dict[str, tuple[str, str]] = {
     "plant": ("", "'paper' (A(z) of eq. 17) or a plant JSON file: the arm model of the model world"),
     "f_d": ("N", "desired contact force (the f_n output holds f_d before contact)"),
     "Kt": ("N/m", "total contact stiffness (model world; preview force errors, eq. 3)"),
-    "noise": ("N", "force-sensor noise standard deviation per axis"),
+    "noise": ("N", "white force-sensor noise standard deviation per axis (noise_model white); "
+                   "negative: the default (0.2 N with the white model; the jr3 model takes none)"),
     "preview_noise": ("m", "preview-sensor noise standard deviation"),
     "friction": ("1", "roller-edge friction coefficient (pybullet world)"),
     "roller_friction": ("1", "rolling roller's resistance coefficient c = F_t / F_n; negative: the "
@@ -103,9 +104,10 @@ class Param:
     optional: bool = False  #: a RunConfig field that may be None, encoded as 0 / ""
 
 
-#: RunConfig fields whose None means "the world's default": an FMU Real whose negative value
-#: means None (0 is a value of its own: a frictionless roller in the pybullet world)
-WORLD_DEFAULT_FIELDS = ("roller_friction",)
+#: RunConfig fields whose None means "the default" (the world's roller friction, the noise
+#: model's white level): an FMU Real whose negative value means None (0 is a value of its own:
+#: a frictionless roller in the pybullet world, a noiseless white sensor)
+WORLD_DEFAULT_FIELDS = ("roller_friction", "noise")
 #: the FMU's value of a :data:`WORLD_DEFAULT_FIELDS` parameter that means None
 WORLD_DEFAULT = -1.0
 
@@ -150,7 +152,7 @@ def config_parameters(config: RunConfig | None = None) -> tuple[Param, ...]:
         value = getattr(config, f.name)
         if f.name in WORLD_DEFAULT_FIELDS:
             optional = False  # None is WORLD_DEFAULT, not 0
-            if generic:
+            if generic or value is None:
                 value = WORLD_DEFAULT
         if value is None:
             value = "" if kind == "String" else 0
