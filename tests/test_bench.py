@@ -77,6 +77,10 @@ def test_bench_figures_are_sane(quick_json):
     assert len(r["scaling"]["vs_duration"]) == 2 and len(r["scaling"]["vs_np"]) == 2
     assert r["peak_rss_mb_60s"] < 4096
     assert 0 < r["sweep_2_worker_cpu_share"] <= 1.1 and 0 < r["sweep_1_worker_cpu_share"] <= 1.1
+    # the machine's ceiling is measured beside the sweep, and the sweep is judged against it
+    assert 0 < r["machine_speedup_2_workers"] < 2.5
+    assert r["sweep_speedup_vs_machine"] == pytest.approx(
+        r["sweep_speedup_2_workers"] / r["machine_speedup_2_workers"], rel=1e-2)  # (rounded)
     table = format_table(r)
     assert "full / interface floor" in table and "the two FMUs" in table
 

@@ -82,6 +82,9 @@ def _scale_rows(res: dict[str, Any], row: Row) -> None:
             f"{res['sweep_1_worker_cpu_share']:.2f} / {res['sweep_2_worker_cpu_share']:.2f}")
         row("  the runs' CPU time, 1 / 2 workers, s",
             f"{res['sweep_1_worker_cpu_s']:.2f} / {res['sweep_2_worker_cpu_s']:.2f}")
+        row("  the machine's own 2-worker speed-up (pure-Python loops, same window)",
+            res["machine_speedup_2_workers"])
+        row("  sweep speed-up / the machine's", res["sweep_speedup_vs_machine"])
     sc = res["scaling"]
     for r in sc["vs_duration"]:
         row(f"  {r['duration_s']:g} s at {sc['scaling_speed_mm_s']:g} mm/s: us/sample",

@@ -34,6 +34,20 @@ def _cpu_timed_run(config_dict: dict[str, Any]) -> float:
     return time.thread_time() - c0
 
 
+#: iterations of :func:`_cpu_loop`: ~0.1-0.2 s of one core, about a sweep run's CPU time
+_LOOP = 3_000_000
+
+
+def _cpu_loop(n: int) -> float:
+    """Pure-Python integer work with no memory traffic to speak of (the machine's own ceiling:
+    what two CPU-bound processes get from these cores); returns the thread's CPU seconds."""
+    c0 = time.thread_time()
+    s = 0
+    for i in range(n):
+        s += i * i % 7
+    return time.thread_time() - c0
+
+
 def sweep_speedup(runs: int, duration: float, repeats: int = 1, arm: str = "physical"
                   ) -> dict[str, float]:
     """Throughput of the sweep's pool with 1 and 2 workers, and the CPU share the runs got.
@@ -44,12 +58,19 @@ def sweep_speedup(runs: int, duration: float, repeats: int = 1, arm: str = "phys
     sweep: near 1 on an otherwise idle machine; below it, other processes took the cores and
     the speed-up says more about the machine than about the sweep. ``sweep_N_worker_cpu_s``
     is the runs' CPU time: more with 2 workers than with 1 means the runs slow each other down.
+
+    ``machine_speedup_2_workers`` is the same measurement, in the same pools and the same
+    alternation, of a task that is pure-Python arithmetic (``runs`` tasks of :data:`_LOOP`
+    iterations): the ceiling these cores give two CPU-bound processes (2.0 on two idle, unshared
+    cores; less where the host shares them or lowers the clock under load).
+    ``sweep_speedup_vs_machine`` is the sweep's speed-up over that ceiling.
     """
     from cosim.pool import Pool
 
     configs = [run_config(duration, arm, speed=round(0.010 + 0.002 * i, 6)).to_dict()
                for i in range(runs)]
     best: dict[int, tuple[float, float]] = {}
+    ceiling: dict[int, float] = {}
     for _ in range(max(1, repeats)):
         for workers in (1, 2):
             pool = Pool(workers, None)
@@ -62,16 +83,23 @@ def sweep_speedup(runs: int, duration: float, repeats: int = 1, arm: str = "phys
                 t0 = time.perf_counter()
                 cpu = sum(c for _, c in pool.map_unordered(_cpu_timed_run, configs))
                 wall = time.perf_counter() - t0
+                t0 = time.perf_counter()
+                for _ in pool.map_unordered(_cpu_loop, [_LOOP] * runs):
+                    pass
+                loop_wall = time.perf_counter() - t0
             finally:
                 pool.close()
             if workers not in best or wall < best[workers][0]:
                 best[workers] = (wall, cpu)
+            ceiling[workers] = min(loop_wall, ceiling.get(workers, loop_wall))
     out: dict[str, float] = {}
     for workers, (wall, cpu) in best.items():
         out[f"sweep_{workers}_worker_s"] = wall
         out[f"sweep_{workers}_worker_cpu_s"] = cpu
         out[f"sweep_{workers}_worker_cpu_share"] = cpu / (workers * wall)
     out["sweep_speedup_2_workers"] = out["sweep_1_worker_s"] / out["sweep_2_worker_s"]
+    out["machine_speedup_2_workers"] = ceiling[1] / ceiling[2]
+    out["sweep_speedup_vs_machine"] = out["sweep_speedup_2_workers"] / out["machine_speedup_2_workers"]
     out["sweep_runs"] = runs
     out["sweep_repeats"] = max(1, repeats)
     out["cpu_count"] = os.cpu_count() or 0
