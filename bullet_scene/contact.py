@@ -52,6 +52,7 @@ from typing import Any
 
 import numpy as np
 
+from bullet_scene.plain_sum import plain_sum
 from bullet_scene.workpiece import Feature, Workpiece
 from controllers.paper import PAPER_KT
 
@@ -246,8 +247,8 @@ class EdgeContact:
             Contact(d, (nx, ny), (x - r * nx, y - r * ny), (fx, fy)) for fx, fy, d, nx, ny in res
         )
         # the start 0.0: no contact totals to float zeros (an int 0 would write '0' in the tables)
-        total = np.array([sum((c.force[0] for c in contacts), 0.0),
-                          sum((c.force[1] for c in contacts), 0.0)])
+        total = np.array([plain_sum((c.force[0] for c in contacts), 0.0),
+                          plain_sum((c.force[1] for c in contacts), 0.0)])
         pen = max((c.penetration for c in contacts), default=0.0)
         return ContactState(total, contacts, pen)
 
@@ -258,7 +259,7 @@ class EdgeContact:
         building the per-contact records.
         """
         res = self.forces(float(xy[0]), float(xy[1]), float(velocity[0]), float(velocity[1]))
-        return np.array([sum((c[0] for c in res), 0.0), sum((c[1] for c in res), 0.0)])
+        return np.array([plain_sum((c[0] for c in res), 0.0), plain_sum((c[1] for c in res), 0.0)])
 
 
 class BulletContact:

@@ -69,6 +69,7 @@ from pathlib import Path
 import numpy as np
 
 from bullet_scene import tool_geometry as tg
+from bullet_scene.plain_sum import plain_sum
 from bullet_scene.puma560_data import DH, LINKS, MOTORS, QLIM
 from fileio import write_text_atomic
 
@@ -172,7 +173,7 @@ def physical_inertia(inertia: tuple[float, ...]) -> tuple[float, ...]:
     m = [float(v) if v > 0 else MIN_INERTIA for v in inertia[:3]]
     for _ in range(3):
         k = int(np.argmax(m))
-        deficit = m[k] - (sum(m) - m[k])
+        deficit = m[k] - (plain_sum(m) - m[k])
         if deficit <= 0:
             break
         others = [i for i in range(3) if i != k]
@@ -201,7 +202,7 @@ def rotor_on_link(i: int, inertia: tuple[float, ...]) -> tuple[float, ...]:
     axis = 2 if abs(np.sin(alpha)) < 1e-12 else 1
     m = [float(v) if v > 0 else MIN_INERTIA for v in inertia[:3]]
     m[axis] += MOTORS[i].G ** 2 * MOTORS[i].Jm
-    deficit = m[axis] - (sum(m) - m[axis])
+    deficit = m[axis] - (plain_sum(m) - m[axis])
     if deficit > 0:
         m[_DEFICIT_AXIS[i]] += deficit + 1e-6 * m[axis]
     return (*m, *inertia[3:])
