@@ -114,6 +114,10 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: the commands that run co-simulations (they say so when a compiled fast path is missing)
+_SIMULATING = frozenset({"run", "sweep", "reproduce", "study", "bench", "sysid", "calibrate-arm"})
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit status (0 on success)."""
     parser = build_parser()
@@ -123,7 +127,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         from cosim.blas_threads import one_blas_thread
+        from cosim.native_status import warn_if_missing
 
+        if args.command in _SIMULATING:
+            warn_if_missing()
         with signals_as_interrupt(), one_blas_thread():
             status = int(args.func(args) or 0)
             sys.stdout.flush()  # a broken pipe shows here, not at the interpreter's exit

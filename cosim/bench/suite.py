@@ -23,6 +23,7 @@ from cosim.bench.runs import timed_run
 from cosim.bench.scaling import memory, scaling
 from cosim.bench.sweep_speedup import sweep_speedup
 from cosim.config import RunConfig
+from cosim.native_status import missing as missing_native
 
 __all__ = ["bench", "reproduce_wall_s"]
 
@@ -120,6 +121,7 @@ def bench(opts: BenchOptions | None = None, log: Callable[[str], None] | None = 
         "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
         "python": platform.python_version(), "duration_s": opts.duration, "quick": opts.duration < 1,
         "arm": opts.arm, "load_average_1min_start": round(os.getloadavg()[0], 2),
+        "native_missing": missing_native(),  # the compiled fast paths not built: timings slower
     }
     say("warm-up run (FMU export and caches)")
     timed_run(run_config(min(opts.duration, 0.3), opts.arm))
