@@ -19,6 +19,7 @@ __all__ = ["EXT_MODULES", "missing", "warn_if_missing"]
 EXT_MODULES: tuple[str, ...] = (
     "bullet_scene._native.servo",
     "bullet_scene._native.substeps",
+    "bullet_scene._native.setpoint",
     "bullet_scene._native.preview",
     "cosim._native.rows",
 )
