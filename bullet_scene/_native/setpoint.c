@@ -310,7 +310,7 @@ static PyObject *arm_setpoint(PyObject *self, PyObject *args)
     if (rc <= 0) { if (rc < 0) goto fail; goto done; }
     for (int c = 0; c < 3; c++) { /* t06[c][3] (see "the wrist pose") */
         double term[4];
-        for (int k = 0; k < 3; k++) term[k] = (k == c ? 1.0 : 0.0) * p->off[k];
+        for (int r = 0; r < 3; r++) term[r] = (r == c ? 1.0 : 0.0) * p->off[r];
         term[3] = (sp[c] - p->base[c]) * 1.0;
         t[c] = ((term[0] + term[1]) + term[2]) + term[3];
         if (t[c] == 0.0 && signbit(term[0]) && signbit(term[1]) && signbit(term[2])
