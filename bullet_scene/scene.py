@@ -372,11 +372,27 @@ class Scene:
         v = self.tcp_velocity() if self.contact_model.uses_velocity else np.zeros(3)
         return self.contact_model.evaluate(p[:2], v[:2])
 
+    def tcp_state(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """tcp position ``(x, y, z)`` (m) and, where the contact law uses it, linear velocity
+        ``(vx, vy, vz)`` (m/s, else zeros), world, from one pybullet read: what
+        :meth:`true_force_at` takes (:meth:`tcp_position` and :meth:`tcp_velocity` read the
+        same link state, each with a call of its own)."""
+        if self.contact_model.uses_velocity:
+            st = self.pb.getLinkState(self.robot.body, self._tcp_link, computeLinkVelocity=1,
+                                      computeForwardKinematics=1, physicsClientId=self.client)
+            return st[4], st[6]
+        st = self.pb.getLinkState(self.robot.body, self._tcp_link, computeForwardKinematics=1,
+                                  physicsClientId=self.client)
+        return st[4], (0.0, 0.0, 0.0)
+
     def true_force(self) -> np.ndarray:
         """True contact force ``(fx, fy)`` on the tool at the current state, N (the force of
         :meth:`contact_state`, totalled the same way without building its contact records)."""
-        p = self.tcp_position()
-        v = self.tcp_velocity() if self.contact_model.uses_velocity else np.zeros(3)
+        return self.true_force_at(*self.tcp_state())
+
+    def true_force_at(self, p: Sequence[float], v: Sequence[float]) -> np.ndarray:
+        """:meth:`true_force` with the tcp state ``p`` (m), ``v`` (m/s) of :meth:`tcp_state`
+        already read (the state must be the current one: the law may re-select its features)."""
         if self.contact.model is self.contact_model:  # the compiled law, where it is ours
             f = native_contact_force(self.contact, p[0], p[1], v[0], v[1])
             if f is not None:

@@ -57,10 +57,14 @@ from bullet_scene.edges import (
 from bullet_scene.workpiece_body import build_body
 from controllers.errors import CosimError
 
-__all__ = ["MAX_TURN", "EdgeQuery", "Feature", "Workpiece"]
+__all__ = ["MAX_TURN", "NEAR_GUARD", "EdgeQuery", "Feature", "Workpiece"]
 
 #: turns sharper than this (rad) make the signed distance ambiguous and are refused
 MAX_TURN = math.radians(170.0)
+
+#: relative width of the band about a contact reach where :meth:`Workpiece.features_near`
+#: leaves its plain-float distances for numpy's (the two differ by ~1e-16 of the coordinates)
+NEAR_GUARD = 1e-9
 
 #: a contact feature: a piece's open interior or a convex corner; each has
 #: ``interior(x, y) -> (delta, nx, ny) | None``
@@ -260,10 +264,33 @@ class Workpiece:
         ``reach``. Each answers ``interior(x, y) -> (delta, nx, ny) | None``: the signed
         distance and outward normal of a point whose foot lies in its open region.
         """
-        near_piece = self.piece_distances(np.array([[x, y]]))[0] < reach
+        near_piece = self._near_pieces(x, y, reach)
+        if near_piece is None:  # a piece at the reach within the guard: numpy's distance decides
+            near_piece = self.piece_distances(np.array([[x, y]]))[0] < reach
         out: list[Feature] = [f for f, near in zip(self._piece_features, near_piece, strict=True)
                               if near]
         out.extend(c for c in self._corners if math.hypot(x - c.vx, y - c.vy) < reach)
+        return out
+
+    def _near_pieces(self, x: float, y: float, reach: float) -> list[bool] | None:
+        """Which pieces lie within ``reach`` of ``(x, y)`` by their plain-float closest points
+        (the one-point :meth:`query`'s), or None when a distance is within
+        :data:`NEAR_GUARD` of ``reach`` (then only :meth:`piece_distances` can tell which side
+        its numpy arithmetic falls on).
+
+        Both distances are the same continuous function computed two ways, rounding apart by
+        a few ulps of the coordinates (numpy's vectorised ``arctan2``, ``cos`` and ``sin``
+        against libm's, ``sqrt(dx**2 + dy**2)`` against ``hypot``): outside the guard they
+        agree on ``< reach``, so the features selected are the numpy path's, bit for bit.
+        """
+        guard = NEAR_GUARD * (1.0 + abs(x) + abs(y) + reach)
+        out = []
+        for piece, _s0, _sn, _en in self._rows:
+            _where, cx, cy, _ds, _nn = piece.closest(x, y)
+            d = math.hypot(x - cx, y - cy)
+            if abs(d - reach) <= guard:
+                return None
+            out.append(d < reach)
         return out
 
     def query(self, points: np.ndarray) -> EdgeQuery:

@@ -54,25 +54,28 @@ class BulletWorld:
         self.workpiece = self.scene.workpiece
         self.contour = self.workpiece  # placed exactly as planned
         self.roller_radius = self.scene.roller_radius
-        # the tcp of the current sample, read once from pybullet (the master asks twice)
+        # the tcp state of the current sample (position, velocity), read once from pybullet:
+        # the master asks for the tcp twice and the truth probe for the force at it
         self._tcp: np.ndarray | None = None
+        self._state: tuple | None = None
 
     def reset(self, tcp_xy: np.ndarray) -> None:
-        self._tcp = None
+        self._tcp = self._state = None
         self.scene.reset(tcp_xy)
 
     def set_setpoint(self, xy: np.ndarray) -> None:
         self.scene.set_setpoint(xy)
 
     def advance_sample(self) -> None:
-        self._tcp = None
+        self._tcp = self._state = None
         self.scene.advance_sample()
         if self._gui is not None:
             self._gui.frame(self.scene.tcp_position(), self.scene.measured_force())
 
     def _tcp_now(self) -> np.ndarray:
         if self._tcp is None:
-            self._tcp = self.scene.tcp_position()
+            self._state = self.scene.tcp_state()
+            self._tcp = np.array(self._state[0])
         return self._tcp
 
     def measured_force(self) -> np.ndarray:
@@ -80,7 +83,9 @@ class BulletWorld:
 
     def true_force(self) -> np.ndarray:
         """The ground truth (:class:`cosim.world.GroundTruth`): the scene's exact contact force."""
-        return self.scene.true_force()
+        if self._state is None:
+            self._tcp_now()
+        return self.scene.true_force_at(*self._state)  # type: ignore[misc]
 
     def tcp_xy(self) -> np.ndarray:
         return self._tcp_now()[:2]

@@ -1,0 +1,85 @@
+"""The per-sample paths after the controller answers (issue 16): each fast form is pinned, bit
+for bit, to the form it replaced (a fast path must not change a table)."""
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from bullet_scene.scene import Scene
+from bullet_scene.workpieces import make_workpiece
+
+#: the built-in edges and a placed polyline of many short segments (a user CSV's kind)
+EDGES = ["straight", "step", "step-concave", "curved", "curved-concave"]
+
+
+def _polyline():
+    from bullet_scene.edges import Segment
+    from bullet_scene.workpiece import Workpiece
+
+    x = np.linspace(0.0, 0.2, 30)
+    pts = np.stack([x, 0.008 * np.sin(x / 0.04)], -1)
+    return Workpiece("poly", [Segment(a, b) for a, b in itertools.pairwise(pts)])
+
+
+def _placed(name):
+    wp = _polyline() if name == "poly" else make_workpiece(name)
+    return wp.transformed((0.45, 0.08), 0.3)
+
+
+def _numpy_features_near(wp, x, y, reach):
+    """:meth:`Workpiece.features_near` as it was: every piece's distance by numpy."""
+    near = wp.piece_distances(np.array([[x, y]]))[0] < reach
+    out = [f for f, n in zip(wp._piece_features, near, strict=True) if n]
+    out.extend(c for c in wp._corners if math.hypot(x - c.vx, y - c.vy) < reach)
+    return out
+
+
+@pytest.mark.parametrize("name", [*EDGES, "poly"])
+def test_features_near_equals_the_numpy_selection(name):
+    """At 2,000 points round the edge (up to 3 cm off, either side, past its ends) and the
+    contact's reach, the plain-float selection is the numpy one; and at points placed exactly
+    at the reach of a piece (the guard's case) too."""
+    wp = _placed(name)
+    rng = np.random.default_rng(5)
+    reach = 0.005 + 2.0 * 0.005  # the contact's radius + 2 margins
+    for _ in range(2000):
+        s = rng.uniform(-0.02, wp.length + 0.02)
+        p = wp.point_at(s) + rng.uniform(-0.03, 0.03) * wp.normal_at(s)
+        x, y = float(p[0]), float(p[1])
+        assert wp.features_near(x, y, reach) == _numpy_features_near(wp, x, y, reach)
+    guarded = 0
+    for s in rng.uniform(0.0, wp.length, 50):
+        p = wp.point_at(s) + reach * wp.normal_at(s)  # at the reach of the piece under it
+        x, y = float(p[0]), float(p[1])
+        guarded += wp._near_pieces(x, y, reach) is None
+        assert wp.features_near(x, y, reach) == _numpy_features_near(wp, x, y, reach)
+    assert guarded > 0  # the fallback was taken
+
+
+@pytest.mark.parametrize(("contour", "settings"), [
+    ("step", {"roller_friction": 0.0019}), ("curved", {"damping": 30.0}), ("straight", {})])
+def test_tcp_state_and_true_force_at_equal_the_separate_reads(contour, settings):
+    """Pressed into the edge and moving along it: one link-state read gives the position and
+    velocity of two reads, and the true force from it equals the force from them."""
+    with Scene(contour, arm="physical", **settings) as scene:
+        wp = scene.workpiece
+        s0 = 0.08
+        start = scene.start_position(s=s0, gap=0.001)
+        scene.reset(start)
+        for k in range(30):
+            s = s0 + 0.0006 * k
+            scene.set_setpoint(wp.point_at(s) + (scene.roller_radius - 0.002) * wp.normal_at(s))
+            scene.advance_sample()
+            p, v = scene.tcp_state()
+            assert list(p) == scene.tcp_position().tolist()
+            uses_v = scene.contact_model.uses_velocity
+            assert list(v) == (scene.tcp_velocity().tolist() if uses_v else [0.0] * 3)
+            pa = scene.tcp_position()
+            va = scene.tcp_velocity() if uses_v else np.zeros(3)
+            want = scene.contact_model.force(pa[:2], va[:2])
+            got = scene.true_force_at(p, v)
+            assert repr(got.tolist()) == repr(want.tolist())
+            assert repr(scene.true_force().tolist()) == repr(want.tolist())
+        assert np.hypot(*want) > 1.0  # in contact
