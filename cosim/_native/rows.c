@@ -6,9 +6,38 @@
  * instance of ``floating`` (numpy.floating), as repr(float(v)) (CPython's float repr,
  * PyOS_double_to_string(x, 'r', 0, Py_DTSF_ADD_DOT_0): the round-trip shortest form), anything
  * else as str(v). The same text as the Python form, character for character.
+ *
+ * A float's repr is float_repr.h's exact-integer form where it answers (a run table's
+ * magnitudes: about 0.1 us a cell against dtoa's 0.45), else CPython's; a row of floats and
+ * ASCII str cells only (the usual row) is written into one buffer, without an object a cell.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+#include "float_repr.h"
+
+/* repr(x) of a double into buf (at least 32 bytes): the exact-integer fast form of
+ * float_repr.h where it answers, else CPython's own (PyOS_double_to_string). Returns the
+ * length, or -1 with an exception set. */
+static int repr_into(double x, char *buf)
+{
+    int n = fast_float_repr(x, buf);
+    if (n > 0) return n;
+    char *s = PyOS_double_to_string(x, 'r', 0, Py_DTSF_ADD_DOT_0, NULL);
+    if (!s) return -1;
+    n = (int)strlen(s);
+    if (n > 31) { /* cannot happen: repr of a double is at most 24 characters */
+        PyMem_Free(s);
+        PyErr_SetString(PyExc_RuntimeError, "float repr longer than expected");
+        return -1;
+    }
+    memcpy(buf, s, (size_t)n + 1);
+    PyMem_Free(s);
+    return n;
+}
 
 static PyObject *cell(PyObject *v, PyObject *floating)
 {
@@ -22,11 +51,71 @@ static PyObject *cell(PyObject *v, PyObject *floating)
         x = PyFloat_AsDouble(v); /* float(v): numpy's __float__ */
         if (x == -1.0 && PyErr_Occurred()) return NULL;
     }
-    char *s = PyOS_double_to_string(x, 'r', 0, Py_DTSF_ADD_DOT_0, NULL);
-    if (!s) return NULL;
-    PyObject *u = PyUnicode_FromString(s);
-    PyMem_Free(s);
-    return u;
+    char buf[32];
+    int n = repr_into(x, buf);
+    if (n < 0) return NULL;
+    return PyUnicode_FromStringAndSize(buf, n);
+}
+
+static PyObject *py_float_repr(PyObject *self, PyObject *arg)
+{
+    (void)self;
+    double x = PyFloat_AsDouble(arg);
+    if (x == -1.0 && PyErr_Occurred()) return NULL;
+    char buf[32];
+    int n = repr_into(x, buf);
+    if (n < 0) return NULL;
+    return PyUnicode_FromStringAndSize(buf, n);
+}
+
+static PyObject *py_fast_float_repr(PyObject *self, PyObject *arg)
+{
+    (void)self;
+    double x = PyFloat_AsDouble(arg);
+    if (x == -1.0 && PyErr_Occurred()) return NULL;
+    char buf[32];
+    int n = fast_float_repr(x, buf);
+    if (n <= 0) Py_RETURN_NONE;
+    return PyUnicode_FromStringAndSize(buf, n);
+}
+
+/* The usual row, floats (numpy.float64 is one) and exact ASCII str cells only, written
+ * straight into one buffer: no object per cell. NULL without an exception when a cell is of
+ * another kind (the general path then makes the row). No Python code runs in it, so the
+ * preview list cannot change under it. */
+static PyObject *row_direct(PyObject *values, PyObject *preview)
+{
+    Py_ssize_t nv = PyTuple_GET_SIZE(values), n = nv + PyList_GET_SIZE(preview);
+    size_t size = 1;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *v = i < nv ? PyTuple_GET_ITEM(values, i) : PyList_GET_ITEM(preview, i - nv);
+        if (PyFloat_Check(v)) size += 32;
+        else if (PyUnicode_CheckExact(v) && PyUnicode_IS_ASCII(v))
+            size += (size_t)PyUnicode_GET_LENGTH(v) + 1;
+        else return NULL;
+    }
+    char stack[4096], *buf = size <= sizeof stack ? stack : PyMem_Malloc(size);
+    if (!buf) return PyErr_NoMemory();
+    char *o = buf;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *v = i < nv ? PyTuple_GET_ITEM(values, i) : PyList_GET_ITEM(preview, i - nv);
+        if (i) *o++ = ',';
+        if (PyFloat_Check(v)) {
+            int len = repr_into(PyFloat_AS_DOUBLE(v), o);
+            if (len < 0) {
+                if (buf != stack) PyMem_Free(buf);
+                return NULL;
+            }
+            o += len;
+        } else {
+            Py_ssize_t len = PyUnicode_GET_LENGTH(v);
+            memcpy(o, PyUnicode_DATA(v), (size_t)len);
+            o += len;
+        }
+    }
+    PyObject *out = PyUnicode_FromStringAndSize(buf, o - buf);
+    if (buf != stack) PyMem_Free(buf);
+    return out;
 }
 
 static PyObject *format_row(PyObject *self, PyObject *args)
@@ -36,6 +125,8 @@ static PyObject *format_row(PyObject *self, PyObject *args)
     if (!PyArg_ParseTuple(args, "O!O!O", &PyTuple_Type, &values, &PyList_Type, &preview,
                           &floating))
         return NULL;
+    PyObject *direct = row_direct(values, preview);
+    if (direct || PyErr_Occurred()) return direct;
     Py_ssize_t nv = PyTuple_GET_SIZE(values), np_ = PyList_GET_SIZE(preview);
     PyObject *cells = PyList_New(nv + np_);
     if (!cells) return NULL;
@@ -64,6 +155,11 @@ static PyObject *format_row(PyObject *self, PyObject *args)
 }
 
 static PyMethodDef methods[] = {
+    {"float_repr", py_float_repr, METH_O,
+     "float_repr(x) -> str: repr(float(x)) as format_row writes it."},
+    {"fast_float_repr", py_fast_float_repr, METH_O,
+     "fast_float_repr(x) -> str | None: repr(float(x)) by the exact-integer form, or None "
+     "where it leaves x to CPython's (zero, inf, nan, |x| outside [1e-15, 1e16), ties)."},
     {"format_row", format_row, METH_VARARGS,
      "format_row(values, preview, floating) -> str: the cells joined by ',', floats (and "
      "instances of floating) as repr(float(v)), the rest as str(v)."},
