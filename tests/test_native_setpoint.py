@@ -272,3 +272,24 @@ def test_the_compiled_loop_reads_the_references_as_lists_or_the_array():
     for bad in (rows.astype(np.float32), rows[:, :5].copy(), rows[:, ::2], np.zeros((0, 6))):
         with pytest.raises(TypeError, match="ref_rows must be"):
             run_substeps(1, servo(bad, [0.0] * 6), None, None, lambda physicsClientId: None, 0)
+
+
+def test_a_scene_without_the_module_runs_the_python_path_to_the_same_bits(monkeypatch):
+    """The module not built (both entries None, as the optional build leaves them): the scene
+    and the controller take the Python path, and a short run ends in the same bits."""
+    import bullet_scene.scene as scene_module
+
+    got = []
+    for built in (True, False):
+        with monkeypatch.context() as m:
+            if not built:
+                m.setattr(scene_module, "native_setpoint", None)
+                m.setattr(joint_servo, "_arm_setpoint", None)
+            with Scene("straight", arm="physical") as scene:
+                start = scene.start_position(s=0.05, gap=0.001)
+                scene.reset(start)
+                for k in range(10):
+                    scene.set_setpoint(start + np.array([0.0005 * k, -0.0002 * k]))
+                    scene.advance_sample()
+                got.append(_state(scene.controller) + repr(scene.tcp_position().tolist()))
+    assert got[0] == got[1]
