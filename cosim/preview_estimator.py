@@ -30,6 +30,11 @@ try:  # the compiled envelope gaps (optional at build time; bit-identical to the
     from bullet_scene._native.preview import preview_errors as _preview_errors
 except ImportError:  # pragma: no cover - no C compiler at install time
     _complex_mul = _preview_edge = _preview_errors = None
+try:  # the sort along the tangent in C as well (a later addition to the same module)
+    from bullet_scene._native.preview import along_keys as _along_keys
+    from bullet_scene._native.preview import preview_errors_unsorted as _preview_errors_unsorted
+except ImportError:  # pragma: no cover - an older build of the module
+    _along_keys = _preview_errors_unsorted = None
 
 
 def _numpy_complex_mode() -> bool | None:
@@ -51,9 +56,44 @@ def _numpy_complex_mode() -> bool | None:
     return None
 
 
+def _numpy_along_mode() -> int | None:
+    """How numpy's ``(edge - tcp) @ t_hat`` (a BLAS matrix-vector product) forms each row's
+    sum ``dx tx + dy ty`` here: 0 as ``fma(dx, tx, dy ty)`` (OpenBLAS's kernels on a CPU with
+    FMA), 1 as ``fma(dy, ty, dx tx)``, 2 plain; None if none matches every row (or the C
+    module was not built): then the sort stays numpy's. The keys only order the points (a
+    one-point edge needs none), so the probe is of 2 to 600 rows (every size to 40, then
+    spread; the estimator's edge has up to ``max_trail + Np + 1``), random points of a fixed
+    seed, once at import; a size past the probed ones keeps numpy's sort."""
+    if _along_keys is None:
+        return None
+    rng = np.random.default_rng(17)
+    cases = []
+    for M in (*range(2, 41), 47, 64, 65, 100, 128, 200, 257, 401, 406, 512, 600):
+        scale = 10.0 ** rng.integers(-4, 1)
+        edge = rng.normal(size=(M, 2)) * scale
+        tcp, t = rng.normal(size=2) * scale, rng.normal(size=2)
+        cases.append((edge, tcp, t, ((edge - tcp) @ t).tobytes()))
+    out = np.empty(600)
+    for mode in (0, 1, 2):
+        ok = True
+        for edge, tcp, t, want in cases:
+            o = out[:len(edge)]
+            _along_keys(edge, float(tcp[0]), float(tcp[1]), float(t[0]), float(t[1]), mode, o)
+            if o.tobytes() != want:
+                ok = False
+                break
+        if ok:
+            return mode
+    return None
+
+
 _FUSED = _numpy_complex_mode()
 #: whether the compiled path is in use (built, and numpy's complex multiply reproduced)
 NATIVE = _FUSED is not None
+#: the form of numpy's along-tangent sums the C sort reproduces (None: numpy sorts)
+_ALONG = _numpy_along_mode() if NATIVE else None
+#: the largest edge the probe covered (a larger one is sorted by numpy)
+_ALONG_MAX_ROWS = 600
 
 
 def distance_to_polyline(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
@@ -135,6 +175,11 @@ def previewed_force_errors(tcp: np.ndarray, t_hat: np.ndarray, spacing: float, N
     """
     if Np == 0 or len(edge) == 0:
         return np.zeros(Np)
+    if native and _ALONG is not None and len(edge) <= _ALONG_MAX_ROWS:
+        out = _native_errors(edge, tcp, t_hat, spacing, Np, radius, Kt, noise, centres,
+                             sort=True)
+        if out is not None:
+            return out
     along = (edge - tcp) @ t_hat
     if native and _FUSED is not None:
         out = _native_errors(edge[along.argsort(kind="stable")], tcp, t_hat, spacing, Np,
@@ -168,17 +213,21 @@ def previewed_force_errors(tcp: np.ndarray, t_hat: np.ndarray, spacing: float, N
 
 def _native_errors(edge: np.ndarray, tcp: np.ndarray, t_hat: np.ndarray, spacing: float,
                    Np: int, radius: float, Kt: float, noise: float,
-                   centres: np.ndarray | None) -> np.ndarray | None:
-    """:func:`previewed_force_errors` from the sorted ``edge`` in C, or None where an end's
-    first chord is too short (the numpy path's fallback then runs)."""
+                   centres: np.ndarray | None, sort: bool = False) -> np.ndarray | None:
+    """:func:`previewed_force_errors` in C: from the sorted ``edge``, or None where an end's
+    first chord is too short (the numpy path's fallback then runs); with ``sort``, from the
+    unsorted ``edge`` (sorted in C as numpy's stable argsort of the keys of form
+    :data:`_ALONG` orders it, a short first chord searched as the fallback does), or None
+    where that search was undecided (the numpy path then runs)."""
     out = np.empty(Np)
     if centres is not None:
         centres = np.ascontiguousarray(centres, dtype=float)
-    done = _preview_errors(np.ascontiguousarray(edge, dtype=float), out, centres,
-                           float(tcp[0]), float(tcp[1]), float(t_hat[0]), float(t_hat[1]), spacing,
-                           2.0 * radius + Np * spacing, radius, Kt,
-                           max(1e-6, CHORD_PER_NOISE_BEHIND * noise),
-                           max(1e-6, CHORD_PER_NOISE_AHEAD * noise), math.hypot, _FUSED)
+    args = (np.ascontiguousarray(edge, dtype=float), out, centres,
+            float(tcp[0]), float(tcp[1]), float(t_hat[0]), float(t_hat[1]), spacing,
+            2.0 * radius + Np * spacing, radius, Kt,
+            max(1e-6, CHORD_PER_NOISE_BEHIND * noise),
+            max(1e-6, CHORD_PER_NOISE_AHEAD * noise), math.hypot, _FUSED)
+    done = _preview_errors_unsorted(*args, _ALONG) if sort else _preview_errors(*args)
     return out if done else None
 
 

@@ -166,3 +166,66 @@ def test_preview_errors_error_handling():
     assert _call(out=out, mins=(0.01, 1e-6)) is False
     assert _call(out=out, mins=(1e-6, 0.01)) is False
     assert (out == 7.0).all()
+
+
+def test_the_sort_along_the_tangent_reproduces_numpys_keys_and_order():
+    """The C sort's keys are numpy's ``(edge - tcp) @ t_hat`` byte for byte on the test edges
+    (the import-time probe found their form), and its order numpy's stable argsort's, ties
+    (points at rest read again and again) included."""
+    from bullet_scene._native.preview import along_keys
+
+    assert pe._ALONG is not None
+    rng = np.random.default_rng(8)
+    for case in range(200):
+        M = int(rng.integers(2, 120))
+        edge = _edge(rng, M, (0.0, 1e-5)[case % 2], ("straight", "corner", "arc", "rest")[case % 4])
+        tcp = np.array([rng.uniform(-0.005, 0.005), R])
+        t_hat = np.array([1.0, rng.normal(0.0, 0.1)])
+        t_hat /= np.hypot(*t_hat)
+        keys = np.empty(M)
+        along_keys(edge, *tcp.tolist(), *t_hat.tolist(), pe._ALONG, keys)
+        assert keys.tobytes() == ((edge - tcp) @ t_hat).tobytes(), case
+
+
+def test_the_unsorted_compiled_path_equals_the_numpy_form_and_searches_short_chords():
+    """previewed_force_errors' C path from unsorted points (the sort and the short-chord search
+    in C): the numpy form's errors byte for byte, on edges with clusters at rest (short first
+    chords), and it decides nearly every case (None: left to numpy)."""
+    rng = np.random.default_rng(21)
+    decided = searched = 0
+    for case in range(400):
+        M = int(rng.integers(1, 61))
+        shape = ("rest", "straight", "rest", "corner")[case % 4]
+        noise = (0.0, 1e-5, 1e-7)[case % 3]
+        edge = _edge(rng, M, noise, shape)
+        Np = int(rng.integers(1, 9))
+        spacing = float(rng.choice([0.0, rng.uniform(0, 1e-3)]))
+        t_hat = np.array([1.0, rng.normal(0.0, 0.05)])
+        t_hat /= np.hypot(*t_hat)
+        tcp = np.array([rng.uniform(-0.005, 0.005), R])
+        args = (edge, tcp, t_hat, spacing, Np, R, KT, noise, None)
+        c = pe._native_errors(*args, sort=True)
+        b = previewed_force_errors(tcp, t_hat, spacing, Np, edge, R, KT, noise, native=False)
+        order = ((edge - tcp) @ t_hat).argsort(kind="stable")
+        searched += pe._native_errors(edge[order], *args[1:]) is None  # a short first chord
+        if c is not None:
+            decided += 1
+            assert c.tobytes() == b.tobytes(), case
+    assert decided >= 395 and searched > 50
+
+
+def test_preview_errors_unsorted_error_handling():
+    from bullet_scene._native.preview import along_keys, preview_errors_unsorted
+
+    poly, out = np.array([[0.002, 0.0], [0.0, 0.0], [0.001, 0.0]]), np.empty(3)
+    args = (0.0, 0.01, 1.0, 0.0, 5e-4, 0.025, R, KT, 1e-6, 1e-6, math.hypot, True)
+    assert preview_errors_unsorted(poly, out, None, *args, pe._ALONG) is True
+    with pytest.raises(ValueError, match="mode must be"):
+        preview_errors_unsorted(poly, out, None, *args, 3)
+    with pytest.raises(ValueError, match="poly must be"):
+        preview_errors_unsorted(poly.T, out, None, *args, 0)
+    nan = poly.copy()
+    nan[1, 0] = np.nan  # numpy sorts NaN last: left to it
+    assert preview_errors_unsorted(nan, out, None, *args, 0) is False
+    with pytest.raises(ValueError, match="out must be"):
+        along_keys(poly, 0.0, 0.0, 1.0, 0.0, 0, np.empty(2))

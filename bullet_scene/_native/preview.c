@@ -114,61 +114,57 @@ static double distance(int fused, const double *px, const double *py, const doub
     return sqrt(best);
 }
 
-static PyObject *preview_errors(PyObject *self, PyObject *args)
+/* the end direction of _end_direction when the first chord is short: its numpy fallback, the
+ * first point whose chord from (x0, y0) is at least min_chord long by numpy's complex absolute
+ * (np.abs, not reproduced here: the C library's hypot stands in, within a few ulp of it, and a
+ * chord within a relative 1e-12 of min_chord is left to numpy, return 0). Points
+ * p[2 j], p[2 j + 1] for j = first, first + step, ... (count of them). 1: *ux, *uy set (the
+ * unit chord, or the fallback when none is long enough), 0: undecided, -1: error. */
+static int end_search(PyObject *hypot, const double *p, Py_ssize_t first, Py_ssize_t step,
+                      Py_ssize_t count, double min_chord, double fx, double fy, double *ux,
+                      double *uy)
 {
-    PyObject *poly_o, *out_o, *centres_o, *hypot;
-    double tcpx, tcpy, tx, ty, spacing, ext, radius, Kt, min0, min1;
-    int fused;
-    (void)self;
-    if (!PyArg_ParseTuple(args, "OOOddddddddddOp", &poly_o, &out_o, &centres_o, &tcpx, &tcpy,
-                          &tx, &ty, &spacing, &ext, &radius, &Kt, &min0, &min1, &hypot, &fused))
-        return NULL;
-    if (!PyCallable_Check(hypot)) {
-        PyErr_SetString(PyExc_TypeError, "hypot must be callable");
-        return NULL;
+    double x0 = p[2 * first], y0 = p[2 * first + 1];
+    for (Py_ssize_t k = 1; k < count; k++) {
+        Py_ssize_t j = first + k * step;
+        double h = hypot_c(p[2 * j] - x0, p[2 * j + 1] - y0);
+        if (fabs(h - min_chord) <= 1e-12 * min_chord || isnan(h)) return 0;
+        if (h >= min_chord) {
+            int r = end_direction(hypot, x0, y0, p[2 * j], p[2 * j + 1], 0.0, fx, fy, ux, uy);
+            return r;
+        }
     }
-    Py_buffer pv, ov, cv;
-    int have_c = centres_o != Py_None;
-    if (get_buffer(poly_o, &pv, -1, 2, 0, "poly") < 0) return NULL;
-    if (get_buffer(out_o, &ov, -1, 0, 1, "out") < 0) {
-        PyBuffer_Release(&pv);
-        return NULL;
-    }
-    Py_ssize_t M = pv.shape[0], Np = ov.len / 8;
-    if (have_c && get_buffer(centres_o, &cv, Np + 1, 2, 0, "centres") < 0) {
-        PyBuffer_Release(&pv);
-        PyBuffer_Release(&ov);
-        return NULL;
-    }
-    PyObject *result = NULL;
-    double *buf = NULL;
-    const double *p = (const double *)pv.buf;
-    double *out = (double *)ov.buf;
-    if (M < 1 || Np < 1) {
-        PyErr_SetString(PyExc_ValueError, "poly needs at least one point and out one element");
-        goto done;
-    }
+    *ux = fx;
+    *uy = fy;
+    return 1;
+}
+
+/* previewed_force_errors from the sorted points p (M rows) into out (Np): 1 done, 0 not
+ * handled (a short first chord without ``search``, an undecided one with it: the numpy path
+ * then runs), -1 error. c: the centres (Np + 1 rows) or NULL for tcp + i spacing t. */
+static int errors_core(int fused, int search, PyObject *hypot, const double *p, Py_ssize_t M,
+                       double *out, Py_ssize_t Np, const double *c, double tcpx, double tcpy,
+                       double tx, double ty, double spacing, double ext, double radius,
+                       double Kt, double min0, double min1)
+{
     double d0x = tx, d0y = ty, d1x = tx, d1y = ty; /* one point: both ends along t */
     if (M > 1) {
-        int r = end_direction(hypot, p[0], p[1], p[2], p[3], min0, tx, ty, &d0x, &d0y);
-        if (r < 0) goto done;
         double ux, uy;
-        int r1 = r ? end_direction(hypot, p[2 * M - 2], p[2 * M - 1], p[2 * M - 4], p[2 * M - 3],
-                                   min1, -tx, -ty, &ux, &uy) : 0;
-        if (r1 < 0) goto done;
-        if (!r || !r1) { /* a short first chord: the numpy path's fallback */
-            result = Py_False;
-            Py_INCREF(result);
-            goto done;
-        }
+        int r = end_direction(hypot, p[0], p[1], p[2], p[3], min0, tx, ty, &d0x, &d0y);
+        if (r == 0 && search) r = end_search(hypot, p, 0, 1, M, min0, tx, ty, &d0x, &d0y);
+        if (r <= 0) return r;
+        r = end_direction(hypot, p[2 * M - 2], p[2 * M - 1], p[2 * M - 4], p[2 * M - 3], min1,
+                          -tx, -ty, &ux, &uy);
+        if (r == 0 && search) r = end_search(hypot, p, M - 1, -1, M, min1, -tx, -ty, &ux, &uy);
+        if (r <= 0) return r;
         d1x = -ux;
         d1y = -uy;
     }
     Py_ssize_t m = M + 2, nc = Np + 1;
-    buf = PyMem_Malloc(sizeof(double) * (size_t)(5 * m + 2 * nc + nc));
+    double *buf = PyMem_Malloc(sizeof(double) * (size_t)(5 * m + 2 * nc + nc));
     if (!buf) {
         PyErr_NoMemory();
-        goto done;
+        return -1;
     }
     double *px = buf, *py = px + m, *abr = py + m, *abi = abr + m, *L2 = abi + m;
     double *cx = L2 + m, *cy = cx + nc, *gap = cy + nc;
@@ -188,8 +184,7 @@ static PyObject *preview_errors(PyObject *self, PyObject *args)
         cmul(fused, abr[j], abi[j], abr[j], -abi[j], &L2[j], &li);
         if (!(L2[j] > 0)) L2[j] = 1.0; /* np.where(L2 > 0, L2, 1.0) */
     }
-    if (have_c) {
-        const double *c = (const double *)cv.buf;
+    if (c) {
         for (Py_ssize_t i = 0; i < nc; i++) {
             cx[i] = c[2 * i];
             cy[i] = c[2 * i + 1];
@@ -205,14 +200,146 @@ static PyObject *preview_errors(PyObject *self, PyObject *args)
     for (Py_ssize_t i = 0; i < nc; i++)
         gap[i] = distance(fused, px, py, abr, abi, L2, m, cx[i], cy[i]) - radius;
     for (Py_ssize_t i = 1; i < nc; i++) out[i - 1] = Kt * (gap[0] - gap[i]);
-    result = Py_True;
-    Py_INCREF(result);
-done:
     PyMem_Free(buf);
+    return 1;
+}
+
+/* (edge - tcp) @ t for one row, as numpy's matrix-vector product computes it (``mode``: the
+ * form the import-time probe found: 0 fma(dx, tx, dy ty), 1 fma(dy, ty, dx tx), 2 plain) */
+static inline double along_key(int mode, double ex, double ey, double tcpx, double tcpy,
+                               double tx, double ty)
+{
+    double dx = ex - tcpx, dy = ey - tcpy;
+    if (mode == 0) return fma(dx, tx, dy * ty);
+    if (mode == 1) return fma(dy, ty, dx * tx);
+    return dx * tx + dy * ty;
+}
+
+static int parse_errors(PyObject *args, int sorting, PyObject **hypot, Py_buffer *pv,
+                        Py_buffer *ov, Py_buffer *cv, int *have_c, double *d, int *fused,
+                        int *mode)
+{
+    PyObject *poly_o, *out_o, *centres_o;
+    int ok = sorting
+        ? PyArg_ParseTuple(args, "OOOddddddddddOpi", &poly_o, &out_o, &centres_o, &d[0], &d[1],
+                           &d[2], &d[3], &d[4], &d[5], &d[6], &d[7], &d[8], &d[9], hypot, fused,
+                           mode)
+        : PyArg_ParseTuple(args, "OOOddddddddddOp", &poly_o, &out_o, &centres_o, &d[0], &d[1],
+                           &d[2], &d[3], &d[4], &d[5], &d[6], &d[7], &d[8], &d[9], hypot, fused);
+    if (!ok) return -1;
+    if (!PyCallable_Check(*hypot)) {
+        PyErr_SetString(PyExc_TypeError, "hypot must be callable");
+        return -1;
+    }
+    if (sorting && (*mode < 0 || *mode > 2)) {
+        PyErr_SetString(PyExc_ValueError, "mode must be 0, 1 or 2");
+        return -1;
+    }
+    *have_c = centres_o != Py_None;
+    if (get_buffer(poly_o, pv, -1, 2, 0, "poly") < 0) return -1;
+    if (get_buffer(out_o, ov, -1, 0, 1, "out") < 0) {
+        PyBuffer_Release(pv);
+        return -1;
+    }
+    if (*have_c && get_buffer(centres_o, cv, ov->len / 8 + 1, 2, 0, "centres") < 0) {
+        PyBuffer_Release(pv);
+        PyBuffer_Release(ov);
+        return -1;
+    }
+    if (pv->shape[0] < 1 || ov->len / 8 < 1) {
+        PyErr_SetString(PyExc_ValueError, "poly needs at least one point and out one element");
+        PyBuffer_Release(pv);
+        PyBuffer_Release(ov);
+        if (*have_c) PyBuffer_Release(cv);
+        return -1;
+    }
+    return 0;
+}
+
+static PyObject *errors_entry(PyObject *args, int sorting)
+{
+    PyObject *hypot;
+    Py_buffer pv, ov, cv;
+    int have_c, fused, mode = 0, r = -1;
+    double d[10]; /* tcp_x, tcp_y, t_x, t_y, spacing, ext, radius, Kt, min_behind, min_ahead */
+    if (parse_errors(args, sorting, &hypot, &pv, &ov, &cv, &have_c, d, &fused, &mode) < 0)
+        return NULL;
+    Py_ssize_t M = pv.shape[0], Np = ov.len / 8;
+    const double *p = (const double *)pv.buf;
+    double *sorted = NULL;
+    if (sorting && M > 1) {
+        /* the points in the order of numpy's stable argsort of the keys: a stable insertion
+         * sort (the points come nearly in order: the trail, then the look-ahead) */
+        sorted = PyMem_Malloc(sizeof(double) * 3 * (size_t)M);
+        if (!sorted) {
+            PyErr_NoMemory();
+            goto done;
+        }
+        double *key = sorted + 2 * M;
+        r = 0;
+        for (Py_ssize_t j = 0; j < M; j++) {
+            double k = along_key(mode, p[2 * j], p[2 * j + 1], d[0], d[1], d[2], d[3]);
+            if (isnan(k)) goto done; /* numpy sorts NaN last: left to it */
+            Py_ssize_t i = j;
+            while (i > 0 && key[i - 1] > k) {
+                key[i] = key[i - 1];
+                sorted[2 * i] = sorted[2 * i - 2];
+                sorted[2 * i + 1] = sorted[2 * i - 1];
+                i--;
+            }
+            key[i] = k;
+            sorted[2 * i] = p[2 * j];
+            sorted[2 * i + 1] = p[2 * j + 1];
+        }
+        p = sorted;
+    }
+    r = errors_core(fused, sorting, hypot, p, M, (double *)ov.buf, Np,
+                    have_c ? (const double *)cv.buf : NULL, d[0], d[1], d[2], d[3], d[4], d[5],
+                    d[6], d[7], d[8], d[9]);
+done:
+    PyMem_Free(sorted);
     PyBuffer_Release(&pv);
     PyBuffer_Release(&ov);
     if (have_c) PyBuffer_Release(&cv);
-    return result;
+    if (r < 0) return PyErr_Occurred() ? NULL : (Py_INCREF(Py_False), Py_False);
+    return PyBool_FromLong(r);
+}
+
+static PyObject *preview_errors(PyObject *self, PyObject *args)
+{
+    (void)self;
+    return errors_entry(args, 0);
+}
+
+static PyObject *preview_errors_unsorted(PyObject *self, PyObject *args)
+{
+    (void)self;
+    return errors_entry(args, 1);
+}
+
+/* along_keys(edge, tcp_x, tcp_y, t_x, t_y, mode, out): the sort keys of preview_errors_unsorted
+ * into out, for the import-time probe of numpy's matrix-vector product */
+static PyObject *along_keys(PyObject *self, PyObject *args)
+{
+    PyObject *edge_o, *out_o;
+    double tcpx, tcpy, tx, ty;
+    int mode;
+    (void)self;
+    if (!PyArg_ParseTuple(args, "OddddiO", &edge_o, &tcpx, &tcpy, &tx, &ty, &mode, &out_o))
+        return NULL;
+    Py_buffer ev, ov;
+    if (get_buffer(edge_o, &ev, -1, 2, 0, "edge") < 0) return NULL;
+    if (get_buffer(out_o, &ov, ev.shape[0], 0, 1, "out") < 0) {
+        PyBuffer_Release(&ev);
+        return NULL;
+    }
+    const double *e = (const double *)ev.buf;
+    double *o = (double *)ov.buf;
+    for (Py_ssize_t j = 0; j < ev.shape[0]; j++)
+        o[j] = along_key(mode, e[2 * j], e[2 * j + 1], tcpx, tcpy, tx, ty);
+    PyBuffer_Release(&ev);
+    PyBuffer_Release(&ov);
+    Py_RETURN_NONE;
 }
 
 /* preview_edge(buf, lo, hi, max_trail, hits, fallback_x, fallback_y, tcp_x, tcp_y, reach,
@@ -328,6 +455,15 @@ static PyMethodDef methods[] = {
      "min_behind, min_ahead, hypot, fused) -> bool: p(k+1..k+Np) into out from the sorted edge "
      "points (bit-identical to cosim.preview_estimator's numpy path; False: a short end chord, "
      "run the numpy path)."},
+    {"preview_errors_unsorted", preview_errors_unsorted, METH_VARARGS,
+     "preview_errors_unsorted(poly, out, centres, tcp_x, tcp_y, t_x, t_y, spacing, ext, radius, "
+     "Kt, min_behind, min_ahead, hypot, fused, mode) -> bool: preview_errors of the points "
+     "sorted along t (keys as numpy's (edge - tcp) @ t in form ``mode``, a stable sort), an end "
+     "whose first chord is short searched as the numpy fallback does (False: undecided, run "
+     "the numpy path)."},
+    {"along_keys", along_keys, METH_VARARGS,
+     "along_keys(edge, tcp_x, tcp_y, t_x, t_y, mode, out): the sort keys of "
+     "preview_errors_unsorted, for the import-time probe of numpy's matrix-vector product."},
     {"complex_mul", complex_mul, METH_VARARGS,
      "complex_mul(fused, ar, ai, br, bi) -> (re, im): the complex product as preview_errors "
      "computes it (fused: numpy's fma form), for the import-time probe of numpy."},
