@@ -57,6 +57,12 @@ import scipy.linalg
 
 from controllers.errors import CosimError
 
+try:  # the step in C (optional at build time; bit-identical where numpy's matmul is reproduced)
+    from bullet_scene._native.jr3 import jr3_step as _jr3_step
+    from bullet_scene._native.jr3 import small_matmul as _small_matmul
+except ImportError:  # pragma: no cover - no C compiler at install time
+    _jr3_step = _small_matmul = None
+
 __all__ = [
     "FORCE_NOISE_MODELS",
     "JR3_COUNTS",
@@ -184,6 +190,11 @@ class Jr3Sensor(ForceNoise):
         # what step() uses every sample, formed once (the same arrays and views it formed)
         self._AdT, self._LqT = self._Ad.T, self._Lq.T
         self._drive = (self._xss - self._Ad @ self._xss)[None, :]
+        # the compiled step's operands, and the form of numpy's matmuls it reproduces (None:
+        # the numpy step runs)
+        self._Ad_c, self._Lq_c = np.ascontiguousarray(self._Ad), np.ascontiguousarray(self._Lq)
+        self._drive_c = np.ascontiguousarray(self._drive[0])
+        self._mode = _matmul_mode(self._AdT, self._LqT)
 
     @property
     def reading_std(self) -> float:
@@ -205,6 +216,13 @@ class Jr3Sensor(ForceNoise):
         f = np.asarray(force, float)[:2]
         if self.stage == 0:
             return self._raw(f)
+        if self._mode is not None and self._x.flags.c_contiguous:
+            # the same step in C, after the same draw from the same Generator
+            w = self.rng.standard_normal((2, self.stage))
+            y = np.empty(2)
+            _jr3_step(self._x, self._Ad_c, self._drive_c, self._Lq_c, w, float(f[0]),
+                      float(f[1]), self.count, self.quantise, self._mode, y)
+            return y
         # x <- A^n x + (I - A^n) x_ss u + w over the samples of one T, input held
         self._x = (self._x @ self._AdT + f[:, None] * self._drive
                    + self.rng.standard_normal((2, self.stage)) @ self._LqT)
@@ -220,6 +238,27 @@ class Jr3Sensor(ForceNoise):
                 "cutoff_Hz": jr3_cutoffs(self.sample_rate, max(self.stage, 1))[-1] if self.stage else None,
                 "sample_rate_Hz": self.sample_rate, "reading_noise_std_N": self.reading_std,
                 "source": "JR3 DSP memory map, drivers/staging/comedi/drivers/jr3_pci.h (Linux)"}
+
+
+def _matmul_mode(*matrices: np.ndarray) -> int | None:
+    """The form in which numpy's ``x @ M`` (OpenBLAS, fused multiply-adds on a CPU with FMA)
+    sums each element for every one of ``matrices`` (the step's (s, s) operands, in their own
+    layouts) and an x of 2 rows: the ``mode`` of :func:`bullet_scene._native.jr3.jr3_step` that
+    reproduces both bit for bit (the sign of zero included), or None (the C module not built,
+    or no form matches: the numpy step runs). A probe of x of a fixed seed (random, zero rows,
+    signed zeros), once per sensor."""
+    if _small_matmul is None:
+        return None
+    s = matrices[0].shape[0]
+    rng = np.random.default_rng(19)
+    xs = [rng.normal(size=(2, s)) * 10.0 ** rng.integers(-4, 3) for _ in range(24)]
+    xs += [np.zeros((2, s)), -np.zeros((2, s)), np.where(rng.random((2, s)) < 0.5, -0.0, 1.5)]
+    out = np.empty((2, s))
+    for mode in (0, 1, 2):
+        if all(_small_matmul(x, np.ascontiguousarray(m.T), mode, out) is None
+               and out.tobytes() == (x @ m).tobytes() for m in matrices for x in xs):
+            return mode
+    return None
 
 
 def _cascade(poles: list[float]) -> tuple[np.ndarray, np.ndarray]:
