@@ -47,6 +47,11 @@ import numpy as np
 from bullet_scene.ray_fan import check_frame, ray_fan, ray_fan_floats
 from bullet_scene.workpiece import Workpiece
 
+try:  # the fan and the hit processing in C (optional at build time; the same numbers)
+    from bullet_scene._native.rays import preview_rays as _preview_rays
+except ImportError:  # pragma: no cover - no C compiler at install time
+    _preview_rays = None
+
 __all__ = [
     "WORKPIECE_RAY_GROUP",
     "PreviewReading",
@@ -166,6 +171,8 @@ class PreviewSensor:
         self.rng = np.random.default_rng(0) if rng is None else rng
         #: rays that hit a body other than the workpiece (always 0: the filter excludes them)
         self.foreign_hits = 0
+        #: use the compiled fan and hit processing where it was built (the same numbers)
+        self.native = _preview_rays is not None
 
     def measure(
         self, position_xy, normal, tangent, spacing: float, n_points: int
@@ -196,6 +203,8 @@ class PreviewSensor:
         nx, ny = float(normal[0]), float(normal[1])
         tx, ty = float(tangent[0]), float(tangent[1])
         check_frame(nx, ny, tx, ty, spacing, n_points)
+        if self.native:
+            return self._measure_c(px, py, nx, ny, tx, ty, spacing, n_points)
         h = self.half_length
         h2 = 2.0 * h
         z = self.z
@@ -228,6 +237,19 @@ class PreviewSensor:
         e0 = e[0]
         offsets = np.array([ei - e0 for ei in e[1:]])
         return PreviewReading(offsets, float(e0), hits)
+
+    def _measure_c(self, px: float, py: float, nx: float, ny: float, tx: float, ty: float,
+                   spacing: float, n_points: int) -> PreviewReading:
+        """:meth:`measure` with its fan, lists and hit processing in C (the same rayTestBatch
+        call, the same arithmetic; the noise drawn here, from the same Generator)."""
+        noise = (self.rng.normal(0.0, self.noise_std, n_points + 1).tolist()
+                 if self.noise_std > 0 else None)
+        hits, offsets = np.empty((n_points + 1, 2)), np.empty(n_points)
+        e0, foreign = _preview_rays(self._pb.rayTestBatch, px, py, nx, ny, tx, ty, spacing,
+                                    n_points, self.half_length, self.z, WORKPIECE_RAY_GROUP,
+                                    self.client, self.body, noise, hits, offsets)
+        self.foreign_hits += foreign
+        return PreviewReading(offsets, e0, hits)
 
 
 class WristForceSensor:
