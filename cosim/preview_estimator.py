@@ -323,5 +323,17 @@ class PreviewEstimator:
             self._buf, self._lo, self._hi, self.max_trail, hits, float(fallback_contact[0]),
             float(fallback_contact[1]), tx, ty, 1.5 * self.radius + Np * spacing, math.hypot,
             self._edge)
-        return previewed_force_errors(tcp, t_hat, spacing, Np, self._edge[:n], self.radius,
+        edge = self._edge[:n]
+        if Np and centres is None and _ALONG is not None and n <= _ALONG_MAX_ROWS:
+            # previewed_force_errors' compiled path called directly (the same call, the same
+            # arguments, without its wrappers' per-sample cost)
+            out = np.empty(Np)
+            r, noise = self.radius, self.noise
+            if _preview_errors_unsorted(edge, out, None, tx, ty, float(t_hat[0]), float(t_hat[1]),
+                                        spacing, 2.0 * r + Np * spacing, r, self.Kt,
+                                        max(1e-6, CHORD_PER_NOISE_BEHIND * noise),
+                                        max(1e-6, CHORD_PER_NOISE_AHEAD * noise), math.hypot,
+                                        _FUSED, _ALONG):
+                return out
+        return previewed_force_errors(tcp, t_hat, spacing, Np, edge, self.radius,
                                       self.Kt, self.noise, centres)

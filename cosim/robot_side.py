@@ -157,10 +157,14 @@ class RobotSide:
         self.v_t = v_t = config.speed if ph.phase == FOLLOW else 0.0
         if self.Np:
             spacing = v_t * self.T
-            t_hat = np.array([-n_hat[1], n_hat[0]])
+            nx, ny = float(n_hat[0]), float(n_hat[1])
+            t_hat = np.array([-ny, nx])
             hits = world.preview(tcp, n_hat, t_hat, spacing, self.Np)
-            # when the ray under the tool sees no edge, the contact point from the force stands in
-            contact = tcp - (self.r - min(fmag / config.Kt, self.r)) * n_hat
+            # when the ray under the tool sees no edge, the contact point from the force stands
+            # in (tcp - a n_hat, in plain floats: the same arithmetic as on the 2-vectors)
+            a = self.r - min(fmag / config.Kt, self.r)
+            cx, cy = float(tcp[0]), float(tcp[1])
+            contact = np.array([cx - a * nx, cy - a * ny])
             preview = self.preview_estimator.update(tcp, t_hat, spacing, hits, contact).tolist()
         else:
             preview = self._zeros
