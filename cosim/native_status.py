@@ -21,6 +21,8 @@ EXT_MODULES: tuple[str, ...] = (
     "bullet_scene._native.substeps",
     "bullet_scene._native.preview",
     "cosim._native.rows",
+    "bullet_scene._native.jr3",
+    "bullet_scene._native.rays",
 )
 
 _warned = False
