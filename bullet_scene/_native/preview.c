@@ -21,6 +21,13 @@
  * Returns False without touching ``out`` when an end's first chord is shorter than its minimum
  * (_end_direction's numpy fallback, whose np.abs is numpy's own complex absolute): the caller
  * then runs the numpy path.
+ *
+ * preview_errors_unsorted(..., hypot, fused, mode) -> bool: the same from the unsorted points,
+ * also the sort before it: keys (edge - tcp) @ t as numpy's BLAS matrix-vector product forms
+ * them (``mode``, found by the Python side's import-time probe, see along_key), the order of
+ * numpy's stable argsort (a stable insertion sort); and a short first chord searched as the
+ * numpy fallback does (end_search: the C library's hypot decides where it cannot differ from
+ * np.abs in the comparison). False: a NaN key or an undecided chord, the numpy path then runs.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
