@@ -22,6 +22,8 @@ EXT_MODULES: tuple[str, ...] = (
     "bullet_scene._native.setpoint",
     "bullet_scene._native.preview",
     "cosim._native.rows",
+    "bullet_scene._native.jr3",
+    "bullet_scene._native.rays",
 )
 
 _warned = False
