@@ -25,23 +25,29 @@
 
 #define NJ 6
 
-/* six floats from a sequence; -1 with an exception set if it is not one */
-static int read6(PyObject *seq, double *out, const char *what)
+/* m floats from a sequence; -1 with an exception set if it is not one */
+static int readn(PyObject *seq, double *out, Py_ssize_t m, const char *what)
 {
     PyObject *fast = PySequence_Fast(seq, what);
     if (!fast) return -1;
-    if (PySequence_Fast_GET_SIZE(fast) != NJ) {
-        PyErr_Format(PyExc_ValueError, "%s must have %d items", what, NJ);
+    if (PySequence_Fast_GET_SIZE(fast) != m) {
+        PyErr_Format(PyExc_ValueError, "%s must have %zd items", what, m);
         Py_DECREF(fast);
         return -1;
     }
     PyObject **items = PySequence_Fast_ITEMS(fast);
-    for (int j = 0; j < NJ; j++) {
+    for (Py_ssize_t j = 0; j < m; j++) {
         out[j] = PyFloat_AsDouble(items[j]);
         if (out[j] == -1.0 && PyErr_Occurred()) { Py_DECREF(fast); return -1; }
     }
     Py_DECREF(fast);
     return 0;
+}
+
+/* six floats from a sequence (a joint vector) */
+static int read6(PyObject *seq, double *out, const char *what)
+{
+    return readn(seq, out, NJ, what);
 }
 
 /* q and qd of six joints from pybullet.getJointStates' answer */

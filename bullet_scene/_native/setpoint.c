@@ -72,23 +72,6 @@ static void plan_free(PyObject *capsule)
     PyMem_Free(p);
 }
 
-static int readn(PyObject *seq, double *out, Py_ssize_t m, const char *what)
-{
-    PyObject *fast = PySequence_Fast(seq, what);
-    if (!fast) return -1;
-    if (PySequence_Fast_GET_SIZE(fast) != m) {
-        PyErr_Format(PyExc_ValueError, "%s must have %zd items", what, m);
-        Py_DECREF(fast);
-        return -1;
-    }
-    for (Py_ssize_t j = 0; j < m; j++) {
-        out[j] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(fast, j));
-        if (out[j] == -1.0 && PyErr_Occurred()) { Py_DECREF(fast); return -1; }
-    }
-    Py_DECREF(fast);
-    return 0;
-}
-
 /* the references' array: 1 and view held if it is a writable C-contiguous float64 array of n
  * rows of 6, else 0 (no exception left) */
 static int refs_view(PyObject *refs, Py_ssize_t n, Py_buffer *view)
