@@ -38,14 +38,15 @@ def _cpu_timed_run(config_dict: dict[str, Any]) -> float:
 _LOOP = 3_000_000
 
 
-def _cpu_loop(n: int) -> float:
-    """Pure-Python integer work with no memory traffic to speak of (the machine's own ceiling:
-    what two CPU-bound processes get from these cores); returns the thread's CPU seconds."""
+def _cpu_loop(task: dict[str, int]) -> dict[str, float]:
+    """Pure-Python integer work (``task["n"]`` iterations) with no memory traffic to speak of:
+    the machine's own ceiling, what two CPU-bound processes get from these cores. A pool task
+    like the sweep's (a dict in, a dict out: the thread's CPU seconds)."""
     c0 = time.thread_time()
     s = 0
-    for i in range(n):
+    for i in range(task["n"]):
         s += i * i % 7
-    return time.thread_time() - c0
+    return {"cpu_s": time.thread_time() - c0}
 
 
 def sweep_speedup(runs: int, duration: float, repeats: int = 1, arm: str = "physical"
@@ -84,7 +85,7 @@ def sweep_speedup(runs: int, duration: float, repeats: int = 1, arm: str = "phys
                 cpu = sum(c for _, c in pool.map_unordered(_cpu_timed_run, configs))
                 wall = time.perf_counter() - t0
                 t0 = time.perf_counter()
-                for _ in pool.map_unordered(_cpu_loop, [_LOOP] * runs):
+                for _ in pool.map_unordered(_cpu_loop, [{"n": _LOOP}] * runs):
                     pass
                 loop_wall = time.perf_counter() - t0
             finally:
