@@ -62,6 +62,11 @@ __all__ = ["MAX_TURN", "NEAR_GUARD", "EdgeQuery", "Feature", "Workpiece"]
 #: turns sharper than this (rad) make the signed distance ambiguous and are refused
 MAX_TURN = math.radians(170.0)
 
+#: up to this many pieces a one-point question (the query, the contact's features) loops over
+#: the pieces in plain floats; beyond it numpy's vectorised form is cheaper (a 5,000-piece CSV
+#: contour: ~11 ms a re-selection in plain floats, ~0.6 ms vectorised)
+_PLAIN_PIECES = 32
+
 #: relative width of the band about a contact reach where :meth:`Workpiece.features_near`
 #: leaves its plain-float distances for numpy's (the two differ by ~1e-16 of the coordinates)
 NEAR_GUARD = 1e-9
@@ -264,7 +269,7 @@ class Workpiece:
         ``reach``. Each answers ``interior(x, y) -> (delta, nx, ny) | None``: the signed
         distance and outward normal of a point whose foot lies in its open region.
         """
-        near_piece = self._near_pieces(x, y, reach)
+        near_piece = self._near_pieces(x, y, reach) if len(self._rows) <= _PLAIN_PIECES else None
         if near_piece is None:  # a piece at the reach within the guard: numpy's distance decides
             near_piece = self.piece_distances(np.array([[x, y]]))[0] < reach
         out: list[Feature] = [f for f, near in zip(self._piece_features, near_piece, strict=True)
@@ -308,7 +313,7 @@ class Workpiece:
         """
         p = np.asarray(points, dtype=float)
         single = p.ndim == 1
-        if single and len(self._rows) <= 32:
+        if single and len(self._rows) <= _PLAIN_PIECES:
             return self._query_one(float(p[0]), float(p[1]))
         p = np.atleast_2d(p)
         dist, s, c, nrm = self._pieces_closest(p)

@@ -83,3 +83,24 @@ def test_tcp_state_and_true_force_at_equal_the_separate_reads(contour, settings)
             assert repr(got.tolist()) == repr(want.tolist())
             assert repr(scene.true_force().tolist()) == repr(want.tolist())
         assert np.hypot(*want) > 1.0  # in contact
+
+
+def test_a_contour_of_many_pieces_keeps_the_vectorised_selection(monkeypatch):
+    """Beyond a few dozen pieces the plain-float loop costs more than numpy's vectorised form
+    (a 5,000-piece contour: ~11 ms against ~0.6 ms a re-selection): it is not taken there."""
+    from bullet_scene.edges import Segment
+    from bullet_scene.workpiece import Workpiece
+
+    x = np.linspace(0.0, 0.3, 200)
+    pts = np.stack([x, 0.003 * np.sin(x / 0.04)], -1)
+    wp = Workpiece("many", [Segment(a, b) for a, b in itertools.pairwise(pts)])
+
+    def refuse(*_a):
+        raise AssertionError("the plain-float loop ran over 199 pieces")
+
+    monkeypatch.setattr(wp, "_near_pieces", refuse)
+    monkeypatch.setattr(wp, "_query_one", refuse)
+    for px in (0.05, 0.15, 0.25):
+        got = wp.features_near(px, 0.006, 0.012)
+        assert got == _numpy_features_near(wp, px, 0.006, 0.012) and got
+        wp.query(np.array([px, 0.006]))
