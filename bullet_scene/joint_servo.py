@@ -261,7 +261,8 @@ class PhysicalArmController:
         ``T_tcp6``'s last row exactly ``(0, 0, 0, 1)`` (see ``bullet_scene/_native/setpoint.c``).
         Any other tcp rotation runs the Python path.
         """
-        t_tcp6 = kinematics._T_TCP6
+        cf = kinematics.CLOSED_FORM
+        t_tcp6 = cf.t_tcp6
         if (_setpoint_plan is None or self._config is None
                 or self._t_tcp[:3, :3].tobytes() != np.eye(3).tobytes()  # +0.0 off-diagonal
                 or t_tcp6[3].tolist() != [0.0, 0.0, 0.0, 1.0]
@@ -269,13 +270,13 @@ class PhysicalArmController:
             return None
         robot, cfg, n = self.robot, self._config, self.substeps_per_sample
         pb = robot.pb
-        dh = (kinematics._D1, kinematics._D3, kinematics._A2, kinematics._L3, kinematics._BETA)
+        dh = (cf.d1, cf.d3, cf.a2, cf.l3, cf.beta)
         return _setpoint_plan(
             cfg, cfg.right, cfg.elbow_up, cfg.wrist_pos, pb.getJointStates,
             pb.calculateInverseDynamics if self.params.gravity_feedforward else None,
             robot.body, self._joints, robot.cid, self._zeros, math.hypot, self._refs,
             robot.base_position.tolist(), t_tcp6[:3, :3].reshape(9).tolist(),
-            t_tcp6[:3, 3].tolist(), dh, kinematics._QLIM_LO, kinematics._QLIM_HI, n,
+            t_tcp6[:3, 3].tolist(), dh, cf.qlim_lo, cf.qlim_hi, n,
             self._delay, self._b0, self._a1)
 
     def _update_gravity(self, q: np.ndarray) -> None:

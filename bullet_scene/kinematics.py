@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -38,8 +38,10 @@ from bullet_scene.tool_geometry import TOOL_DOWN_R06, tcp_in_link6
 from controllers.errors import CosimError
 
 __all__ = [
+    "CLOSED_FORM",
     "Q_WORK",
     "WORK_TCP",
+    "ClosedFormConstants",
     "IKConfig",
     "IKError",
     "check_fk_ik",
@@ -69,6 +71,24 @@ _BETA = math.atan2(_D4, _A3)  # forearm angle offset in the arm plane
 _T6_TCP = tcp_in_link6()
 _T_TCP6 = np.linalg.inv(_T6_TCP)
 _QLIM_LO, _QLIM_HI = QLIM[:, 0].tolist(), QLIM[:, 1].tolist()  # as floats, for ik_within_limits
+
+
+class ClosedFormConstants(NamedTuple):
+    """The numbers :func:`ik_config` and :func:`ik_within_limits` compute with, for a compiled
+    form of them (``bullet_scene/_native/setpoint.c``) to use the very same values."""
+
+    d1: float  #: DH d1, m
+    d3: float  #: DH d3 (the shoulder offset), m
+    a2: float  #: DH a2 (the upper arm), m
+    l3: float  #: effective forearm length, elbow axis to wrist centre, m
+    beta: float  #: forearm angle offset in the arm plane, rad
+    t_tcp6: np.ndarray  #: 4x4 pose of DH frame 6 in the tcp frame (:func:`wrist_from_tcp`'s)
+    qlim_lo: list[float]  #: joint limits, rad
+    qlim_hi: list[float]
+
+
+#: the closed form's constants (see :class:`ClosedFormConstants`)
+CLOSED_FORM = ClosedFormConstants(_D1, _D3, _A2, _L3, _BETA, _T_TCP6, _QLIM_LO, _QLIM_HI)
 
 
 class IKError(CosimError):

@@ -81,8 +81,10 @@ def test_random_setpoints_of_every_branch_equal_the_python_path(arm, monkeypatch
     the limits widened (both paths read kinematics' tables) every branch's IK runs in C."""
     _, ctrl = arm
     if limits == "wide":
-        monkeypatch.setattr(kinematics, "_QLIM_LO", [-1e3] * 6)
+        monkeypatch.setattr(kinematics, "_QLIM_LO", [-1e3] * 6)  # the Python path's
         monkeypatch.setattr(kinematics, "_QLIM_HI", [1e3] * 6)
+        monkeypatch.setattr(kinematics, "CLOSED_FORM", kinematics.CLOSED_FORM._replace(
+            qlim_lo=[-1e3] * 6, qlim_hi=[1e3] * 6))  # the compiled path's plan
     rng = np.random.default_rng(16)
     config, plan = ctrl._config, ctrl._native_plan
     handled = {}
