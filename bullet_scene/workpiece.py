@@ -39,6 +39,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -161,6 +162,7 @@ class Workpiece:
         self._segs = SegmentArrays([pieces[i] for i in seg_idx], np.array([lo[i] for i in seg_idx]),
                                    np.array([hi[i] for i in seg_idx]))
         self._arcs = ArcArrays([pieces[i] for i in arc_idx])
+        self._build_prune(pieces, lo, hi)
         # pseudo-normal used when the closest point is a piece's start / end (a junction)
         start_n = np.zeros((n, 2))
         end_n = np.zeros((n, 2))
@@ -179,6 +181,35 @@ class Workpiece:
                                         *self._vertex_n_after[j])))
             for j, turn in enumerate(self._turns) if turn > 1e-12
         )
+
+    def _build_prune(self, pieces: Sequence[Any], lo: list[float], hi: list[float]) -> None:
+        """Bounding boxes for one-point queries on a long polyline (see :meth:`_candidates`):
+        only for edges of segments alone beyond :data:`_PLAIN_PIECES` pieces (None otherwise)."""
+        self._prune: tuple[np.ndarray, ...] | None = None
+        if len(pieces) <= _PLAIN_PIECES or len(self._arc_idx):
+            return
+        a = self._segs.a
+        b = a + self._segs.length[:, None] * self._segs.u
+        box_lo, box_hi = np.minimum(a, b), np.maximum(a, b)
+        open_end = ~(np.isfinite(np.array(lo)) & np.isfinite(np.array(hi)))  # the first, the last
+        box_lo[open_end], box_hi[open_end] = -math.inf, math.inf
+        # x and y apart, each contiguous (the per-query arithmetic runs on whole columns)
+        self._prune = tuple(np.ascontiguousarray(v) for v in (
+            box_lo[:, 0], box_hi[:, 0], box_lo[:, 1], box_hi[:, 1], a[:, 0], a[:, 1]))
+
+    def _candidates(self, x: float, y: float) -> np.ndarray:
+        """The pieces (ascending) that can hold the point of the edge nearest ``(x, y)``: those
+        whose bounding box is not farther than some piece's start point (a distance every
+        nearest piece is within), with a margin far above the rounding of either bound. Every
+        piece at the least distance is among them, in its order, so ``argmin`` over them picks
+        the piece ``argmin`` over all picks."""
+        lx, hx, ly, hy, ax, ay = self._prune  # type: ignore[misc]
+        dx = np.maximum(np.maximum(lx - x, x - hx), 0.0)
+        dy = np.maximum(np.maximum(ly - y, y - hy), 0.0)
+        ex, ey = ax - x, ay - y
+        upper = math.sqrt(float(np.min(ex * ex + ey * ey)))  # squares: the margin covers rounding
+        bound = upper * (1.0 + 1e-9) + 1e-12
+        return np.flatnonzero(dx * dx + dy * dy <= bound * bound)
 
     def _build_junctions(self) -> None:
         """Vertex, turn angle, normals of the piece before / after, pseudo-normal per junction."""
@@ -233,12 +264,20 @@ class Workpiece:
         return self._corners
 
     # ------------------------------------------------------------------ closest points
-    def _pieces_closest(self, p: np.ndarray):
+    def _pieces_closest(self, p: np.ndarray, sel: np.ndarray | None = None):
         """Closest point on every piece for every point ``p`` (shape ``(N, 2)``).
 
         Returns arrays of shape ``(N, n_pieces)`` (distance, s) and ``(N, n_pieces, 2)``
         (closest point, normal used for the sign; a junction's pseudo-normal at a piece's end).
+        ``sel``: only the pieces it indexes (ascending), an edge of segments alone; the same
+        numbers as their columns of the whole answer, element by element.
         """
+        if sel is not None:
+            where, c, ds, nn = self._segs.closest(p, sel)
+            dist = np.linalg.norm(p[:, None, :] - c, axis=-1)
+            end_n = np.where((where > 0)[..., None], self._end_n[sel][None], nn)
+            nrm = np.where((where < 0)[..., None], self._start_n[sel][None], end_n)
+            return dist, self._s0[sel][None] + ds, c, nrm
         n_pts = p.shape[0]
         n = len(self.pieces)
         dist = np.empty((n_pts, n))
@@ -316,7 +355,8 @@ class Workpiece:
         if single and len(self._rows) <= _PLAIN_PIECES:
             return self._query_one(float(p[0]), float(p[1]))
         p = np.atleast_2d(p)
-        dist, s, c, nrm = self._pieces_closest(p)
+        sel = self._candidates(float(p[0, 0]), float(p[0, 1])) if single and self._prune else None
+        dist, s, c, nrm = self._pieces_closest(p, sel)
         best = np.argmin(dist, axis=1)
         rows = np.arange(p.shape[0])
         cb = c[rows, best]

@@ -104,3 +104,40 @@ def test_a_contour_of_many_pieces_keeps_the_vectorised_selection(monkeypatch):
         got = wp.features_near(px, 0.006, 0.012)
         assert got == _numpy_features_near(wp, px, 0.006, 0.012) and got
         wp.query(np.array([px, 0.006]))
+
+
+def _csv_like(n, rng):
+    """A placed polyline of n segments with the wiggles of a digitised contour."""
+    from bullet_scene.edges import Segment
+    from bullet_scene.workpiece import Workpiece
+
+    x = np.linspace(0.0, 0.3, n + 1)
+    y = 0.004 * np.sin(x / 0.03) + 0.002 * np.sin(x / 0.011) + rng.normal(0.0, 2e-5, n + 1)
+    pts = np.stack([x, y], -1)
+    return Workpiece("csv", [Segment(a, b) for a, b in itertools.pairwise(pts)]).transformed(
+        (0.4, 0.05), 0.7)
+
+
+@pytest.mark.parametrize("n", [33, 200, 2000])
+def test_the_pruned_one_point_query_equals_the_whole_one(n, monkeypatch):
+    """A long polyline's one-point query looks at the pieces its bounding boxes leave (a
+    5,000-point contour: ~0.6 ms a query over every piece): the answer is the whole query's,
+    byte for byte, at points near the edge, far from it, beyond its ends and on it."""
+    rng = np.random.default_rng(n)
+    wp = _csv_like(n, rng)
+    assert wp._prune is not None
+    pieces = np.array([[0.4, 0.05]]) + rng.uniform(-0.05, 0.35, (300, 2))
+    on_edge = wp.point_at(rng.uniform(0.0, wp.length, 100))
+    for pt in [*pieces, *on_edge, *(on_edge + rng.normal(0.0, 0.01, on_edge.shape))]:
+        pruned = wp.query(pt)
+        with monkeypatch.context() as m:
+            m.setattr(wp, "_prune", None)  # every piece, as before
+            whole = wp.query(pt)
+        for k, v in vars(whole).items():
+            assert np.asarray(getattr(pruned, k)).tobytes() == np.asarray(v).tobytes(), (k, pt)
+    assert len(wp._candidates(0.55, 0.12)) < n / 4  # and it does prune
+
+
+def test_edges_with_arcs_or_few_pieces_are_not_pruned():
+    assert make_workpiece("curved")._prune is None  # arcs: numpy's transcendental loops
+    assert make_workpiece("step")._prune is None  # few pieces: the plain-float loop

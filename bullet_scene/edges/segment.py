@@ -146,8 +146,10 @@ class SegmentArrays:
     def __len__(self) -> int:
         return self.a.shape[0]
 
-    def closest(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Closest point on every segment for every point ``p`` (shape ``(N, 2)``).
+    def closest(self, p: np.ndarray, sel: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Closest point on every segment (or on the segments ``sel`` indexes, in that order: the
+        same numbers, element by element) for every point ``p`` (shape ``(N, 2)``).
 
         Returns
         -------
@@ -160,12 +162,15 @@ class SegmentArrays:
         normal : numpy.ndarray
             ``(N, K, 2)`` the segments' outward normals (valid inside).
         """
-        w = p[:, None, :] - self.a[None]
-        t = np.einsum("nkj,kj->nk", w, self.u)
-        tc = np.clip(t, self.lo, self.hi)
-        cc = self.a[None] + tc[..., None] * self.u[None]
-        where = np.where(t < self.lo, _START, np.where(t > self.hi, _END, _INSIDE))
-        return where, cc, tc, np.broadcast_to(self.normal[None], cc.shape)
+        a, u, lo, hi, normal = ((self.a, self.u, self.lo, self.hi, self.normal) if sel is None else
+                                (self.a[sel], self.u[sel], self.lo[sel], self.hi[sel],
+                                 self.normal[sel]))
+        w = p[:, None, :] - a[None]
+        t = np.einsum("nkj,kj->nk", w, u)
+        tc = np.clip(t, lo, hi)
+        cc = a[None] + tc[..., None] * u[None]
+        where = np.where(t < lo, _START, np.where(t > hi, _END, _INSIDE))
+        return where, cc, tc, np.broadcast_to(normal[None], cc.shape)
 
     def ray(self, o: np.ndarray, d: np.ndarray, max_length: float, start_ext: float = 0.0,
             end_ext: float = 0.0) -> np.ndarray:
