@@ -24,17 +24,14 @@ import numpy as np
 
 __all__ = ["NATIVE", "PreviewEstimator", "distance_to_polyline", "previewed_force_errors"]
 
-try:  # the compiled envelope gaps (optional at build time; bit-identical to the numpy path)
+try:  # the compiled envelope gaps and sort (optional at build time; bit-identical to numpy)
+    from bullet_scene._native.preview import along_keys as _along_keys
     from bullet_scene._native.preview import complex_mul as _complex_mul
     from bullet_scene._native.preview import preview_edge as _preview_edge
     from bullet_scene._native.preview import preview_errors as _preview_errors
-except ImportError:  # pragma: no cover - no C compiler at install time
-    _complex_mul = _preview_edge = _preview_errors = None
-try:  # the sort along the tangent in C as well (a later addition to the same module)
-    from bullet_scene._native.preview import along_keys as _along_keys
     from bullet_scene._native.preview import preview_errors_unsorted as _preview_errors_unsorted
-except ImportError:  # pragma: no cover - an older build of the module
-    _along_keys = _preview_errors_unsorted = None
+except ImportError:  # pragma: no cover - no C compiler at install time
+    _complex_mul = _preview_edge = _preview_errors = _along_keys = _preview_errors_unsorted = None
 
 
 def _numpy_complex_mode() -> bool | None:
@@ -323,17 +320,5 @@ class PreviewEstimator:
             self._buf, self._lo, self._hi, self.max_trail, hits, float(fallback_contact[0]),
             float(fallback_contact[1]), tx, ty, 1.5 * self.radius + Np * spacing, math.hypot,
             self._edge)
-        edge = self._edge[:n]
-        if Np and centres is None and _ALONG is not None and n <= _ALONG_MAX_ROWS:
-            # previewed_force_errors' compiled path called directly (the same call, the same
-            # arguments, without its wrappers' per-sample cost)
-            out = np.empty(Np)
-            r, noise = self.radius, self.noise
-            if _preview_errors_unsorted(edge, out, None, tx, ty, float(t_hat[0]), float(t_hat[1]),
-                                        spacing, 2.0 * r + Np * spacing, r, self.Kt,
-                                        max(1e-6, CHORD_PER_NOISE_BEHIND * noise),
-                                        max(1e-6, CHORD_PER_NOISE_AHEAD * noise), math.hypot,
-                                        _FUSED, _ALONG):
-                return out
-        return previewed_force_errors(tcp, t_hat, spacing, Np, edge, self.radius,
+        return previewed_force_errors(tcp, t_hat, spacing, Np, self._edge[:n], self.radius,
                                       self.Kt, self.noise, centres)
