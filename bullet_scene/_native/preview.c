@@ -32,7 +32,7 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
-#include "py_hypot.h"
+#include "py_math.h"
 
 /* numpy's hypot (its loop calls the C library's) */
 static inline double hypot_c(double a, double b) { return hypot(a, b); }

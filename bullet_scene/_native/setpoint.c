@@ -39,7 +39,7 @@
  * point is left to the Python path. The rotation block is T_tcp6's up to the signs of zeros
  * (p[i] x 0), which ik_config's sums (each started from 0.0) do not see.
  */
-#include "py_hypot.h"
+#include "py_math.h"
 #include "servo_law.h"
 
 #define NKEEP 16 /* old set-points dropped per scan of the dict (it holds a handful) */
@@ -141,18 +141,6 @@ static PyObject *setpoint_plan(PyObject *self, PyObject *args)
         PyMem_Free(p);
     }
     return cap;
-}
-
-/* CPython's math.atan2 (Modules/mathmodule.c m_atan2): its special cases, then the C library */
-static double py_atan2(double y, double x)
-{
-    if (isnan(x) || isnan(y)) return NAN;
-    if (isinf(y)) {
-        if (isinf(x)) return copysign((copysign(1., x) == 1. ? 0.25 : 0.75) * M_PI, y);
-        return copysign(0.5 * M_PI, y);
-    }
-    if (isinf(x) || y == 0.) return copysign(copysign(1., x) == 1. ? 0. : M_PI, y);
-    return atan2(y, x);
 }
 
 /* Python's round(x) of a float (float.__round__ without ndigits: round half to even) as the

@@ -10,7 +10,7 @@
  * or a proxy's), called with the same arguments as the Python path, so a recording proxy logs
  * the same calls. Every floating-point operation is the Python path's, in its order (built
  * with -ffp-contract=off); hypot is Python's own math.hypot (passed in: CPython's is not the C
- * library's), atan2 the C library's (as math.atan2 for finite arguments), the float remainder
+ * library's), atan2 CPython's (py_math.h), the float remainder
  * CPython's.
  *
  * servo: (get_states, set_torques, body, joints, torque_mode, ref_rows, i0, kv, kpos, ki, ie,
@@ -25,7 +25,7 @@
  * [(fx, fy, d, nx, ny), ...] or None.
  */
 #include "servo_law.h"
-#include "py_hypot.h"
+#include "py_math.h"
 
 #define MAXC 8 /* contacts kept per step; more raise (the law merges to one or two) */
 
@@ -42,23 +42,6 @@ typedef struct {
 } Contact;
 
 static PyObject *S_pcid, *S_forces_pcid; /* kwnames */
-
-static double m_atan2(double y, double x) /* CPython's math.atan2 */
-{
-    if (isnan(x) || isnan(y)) return NAN;
-    if (isinf(y)) {
-        if (isinf(x)) {
-            if (copysign(1., x) == 1.) return copysign(0.25 * M_PI, y);
-            return copysign(0.75 * M_PI, y);
-        }
-        return copysign(0.5 * M_PI, y);
-    }
-    if (isinf(x) || y == 0.) {
-        if (copysign(1., x) == 1.) return copysign(0., y);
-        return copysign(M_PI, y);
-    }
-    return atan2(y, x);
-}
 
 static double py_fmod(double vx, double wx) /* CPython's float % (wx != 0) */
 {
@@ -104,7 +87,7 @@ static int interior(Contact *C, PyObject *f, double x, double y, double *h)
         double wx = x - ox, wy = y - oy, rho;
         if (py_hypot(C->hypot, wx, wy, &rho) < 0) return -1;
         if (rho == 0.0) return 0;
-        double dphi = py_fmod(sigma * (m_atan2(wy, wx) - phi0), 2.0 * M_PI);
+        double dphi = py_fmod(sigma * (py_atan2(wy, wx) - phi0), 2.0 * M_PI);
         if (!(dphi < sweep)) return 0;
         h[0] = sigma * (rho - rad); h[1] = sigma * wx / rho; h[2] = sigma * wy / rho;
         return 1;
