@@ -21,6 +21,8 @@
 #include <math.h>
 #include <string.h>
 
+#include "f64_buffer.h"
+
 #define MAX_STAGES 8
 
 /* sum_k a[k] b[k] in form mode */
@@ -32,26 +34,6 @@ static inline double dot(int mode, const double *a, const double *b, Py_ssize_t 
     else acc = a[k] * b[k], k = 1;
     for (; k < s; k++) acc = mode == 2 ? acc + a[k] * b[k] : fma(a[k], b[k], acc);
     return acc;
-}
-
-static int get(PyObject *o, Py_buffer *v, Py_ssize_t rows, Py_ssize_t cols, int writable,
-               const char *name)
-{
-    int ok = PyObject_GetBuffer(o, v, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT
-                                | (writable ? PyBUF_WRITABLE : 0)) == 0;
-    if (!ok) {
-        PyErr_Clear();
-        v->obj = NULL;
-    }
-    ok = ok && v->itemsize == 8 && v->format && strcmp(v->format, "d") == 0
-         && v->len == 8 * rows * cols && (v->ndim == 2 || (v->ndim == 1 && rows == 1));
-    if (!ok) {
-        if (v->obj) PyBuffer_Release(v);
-        PyErr_Format(PyExc_ValueError, "%s must be a%s C-contiguous float64 array of %zd x %zd",
-                     name, writable ? " writable" : "", rows, cols);
-        return -1;
-    }
-    return 0;
 }
 
 static int check_mode(int mode)
@@ -82,18 +64,18 @@ static PyObject *jr3_step(PyObject *self, PyObject *args)
         PyErr_Format(PyExc_ValueError, "x must be (2, s) with 1 <= s <= %d", MAX_STAGES);
         return NULL;
     }
-    if (get(x_o, &xv, 2, s, 1, "x") < 0) return NULL;
+    if (f64_buffer(x_o, &xv, 2, s, 1, "x") < 0) return NULL;
     PyObject *result = NULL;
     int have_a = 0, have_d = 0, have_l = 0, have_w = 0, have_y = 0;
-    if (get(ad_o, &av, s, s, 0, "Ad") < 0) goto done;
+    if (f64_buffer(ad_o, &av, s, s, 0, "Ad") < 0) goto done;
     have_a = 1;
-    if (get(dr_o, &dv, 1, s, 0, "drive") < 0) goto done;
+    if (f64_buffer(dr_o, &dv, s, 0, 0, "drive") < 0) goto done;
     have_d = 1;
-    if (get(lq_o, &lv, s, s, 0, "Lq") < 0) goto done;
+    if (f64_buffer(lq_o, &lv, s, s, 0, "Lq") < 0) goto done;
     have_l = 1;
-    if (get(w_o, &wv, 2, s, 0, "w") < 0) goto done;
+    if (f64_buffer(w_o, &wv, 2, s, 0, "w") < 0) goto done;
     have_w = 1;
-    if (get(y_o, &yv, 1, 2, 1, "y") < 0) goto done;
+    if (f64_buffer(y_o, &yv, 2, 0, 1, "y") < 0) goto done;
     have_y = 1;
     double *x = xv.buf, *y = yv.buf, nx[2 * MAX_STAGES];
     const double *ad = av.buf, *dr = dv.buf, *lq = lv.buf, *w = wv.buf, f[2] = {fx, fy};
@@ -134,12 +116,12 @@ static PyObject *small_matmul(PyObject *self, PyObject *args)
         PyErr_Format(PyExc_ValueError, "B must be (s, s) with 1 <= s <= %d", MAX_STAGES);
         return NULL;
     }
-    if (get(b_o, &bv, s, s, 0, "B") < 0) return NULL;
-    if (get(a_o, &av, 2, s, 0, "a") < 0) {
+    if (f64_buffer(b_o, &bv, s, s, 0, "B") < 0) return NULL;
+    if (f64_buffer(a_o, &av, 2, s, 0, "a") < 0) {
         PyBuffer_Release(&bv);
         return NULL;
     }
-    if (get(o_o, &ov, 2, s, 1, "out") < 0) {
+    if (f64_buffer(o_o, &ov, 2, s, 1, "out") < 0) {
         PyBuffer_Release(&bv);
         PyBuffer_Release(&av);
         return NULL;

@@ -32,6 +32,7 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
+#include "f64_buffer.h"
 #include "py_math.h"
 
 /* numpy's hypot (its loop calls the C library's) */
@@ -67,36 +68,6 @@ static int end_direction(PyObject *hypot, double x0, double y0, double x1, doubl
         *uy = fy;
     }
     return 1;
-}
-
-static int get_buffer(PyObject *o, Py_buffer *view, Py_ssize_t rows, Py_ssize_t cols,
-                      int writable, const char *name)
-{
-    int ok = PyObject_GetBuffer(o, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT
-                                | (writable ? PyBUF_WRITABLE : 0)) == 0;
-    if (!ok) { /* not a buffer, not contiguous, read-only: the same message as a wrong shape */
-        PyErr_Clear();
-        view->obj = NULL;
-    }
-    ok = ok && view->itemsize == 8 && view->format && strcmp(view->format, "d") == 0;
-    Py_ssize_t n = ok ? view->len / 8 : 0;
-    if (ok && cols > 0) ok = view->ndim == 2 && view->shape[1] == cols
-                             && (rows < 0 || view->shape[0] == rows);
-    else if (ok) ok = view->ndim == 1 && (rows < 0 || n == rows);
-    if (!ok) {
-        if (view->obj) PyBuffer_Release(view);
-        if (cols > 0 && rows < 0)
-            PyErr_Format(PyExc_ValueError, "%s must be a C-contiguous float64 array (M, %zd)",
-                         name, cols);
-        else if (cols > 0)
-            PyErr_Format(PyExc_ValueError, "%s must be a C-contiguous float64 array (%zd, %zd)",
-                         name, rows, cols);
-        else
-            PyErr_Format(PyExc_ValueError, "%s must be a writable C-contiguous float64 array (N,)",
-                         name);
-        return -1;
-    }
-    return 0;
 }
 
 /* the distance of (cx, cy) to the polyline px/py (m points, m >= 2), as _distance_c */
@@ -243,12 +214,12 @@ static int parse_errors(PyObject *args, int sorting, PyObject **hypot, Py_buffer
         return -1;
     }
     *have_c = centres_o != Py_None;
-    if (get_buffer(poly_o, pv, -1, 2, 0, "poly") < 0) return -1;
-    if (get_buffer(out_o, ov, -1, 0, 1, "out") < 0) {
+    if (f64_buffer(poly_o, pv, -1, 2, 0, "poly") < 0) return -1;
+    if (f64_buffer(out_o, ov, -1, 0, 1, "out") < 0) {
         PyBuffer_Release(pv);
         return -1;
     }
-    if (*have_c && get_buffer(centres_o, cv, ov->len / 8 + 1, 2, 0, "centres") < 0) {
+    if (*have_c && f64_buffer(centres_o, cv, ov->len / 8 + 1, 2, 0, "centres") < 0) {
         PyBuffer_Release(pv);
         PyBuffer_Release(ov);
         return -1;
@@ -335,8 +306,8 @@ static PyObject *along_keys(PyObject *self, PyObject *args)
     if (!PyArg_ParseTuple(args, "OddddiO", &edge_o, &tcpx, &tcpy, &tx, &ty, &mode, &out_o))
         return NULL;
     Py_buffer ev, ov;
-    if (get_buffer(edge_o, &ev, -1, 2, 0, "edge") < 0) return NULL;
-    if (get_buffer(out_o, &ov, ev.shape[0], 0, 1, "out") < 0) {
+    if (f64_buffer(edge_o, &ev, -1, 2, 0, "edge") < 0) return NULL;
+    if (f64_buffer(out_o, &ov, ev.shape[0], 0, 1, "out") < 0) {
         PyBuffer_Release(&ev);
         return NULL;
     }
@@ -373,12 +344,12 @@ static PyObject *preview_edge(PyObject *self, PyObject *args)
         return NULL;
     }
     Py_buffer bv, hv, ov;
-    if (get_buffer(buf_o, &bv, -1, 2, 1, "buf") < 0) return NULL;
-    if (get_buffer(hits_o, &hv, -1, 2, 0, "hits") < 0) {
+    if (f64_buffer(buf_o, &bv, -1, 2, 1, "buf") < 0) return NULL;
+    if (f64_buffer(hits_o, &hv, -1, 2, 0, "hits") < 0) {
         PyBuffer_Release(&bv);
         return NULL;
     }
-    if (get_buffer(out_o, &ov, -1, 2, 1, "out") < 0) {
+    if (f64_buffer(out_o, &ov, -1, 2, 1, "out") < 0) {
         PyBuffer_Release(&bv);
         PyBuffer_Release(&hv);
         return NULL;

@@ -19,22 +19,7 @@
 #include <math.h>
 #include <string.h>
 
-static int get(PyObject *o, Py_buffer *v, Py_ssize_t n, const char *name)
-{
-    int ok = PyObject_GetBuffer(o, v, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | PyBUF_WRITABLE) == 0;
-    if (!ok) {
-        PyErr_Clear();
-        v->obj = NULL;
-    }
-    ok = ok && v->itemsize == 8 && v->format && strcmp(v->format, "d") == 0 && v->len == 8 * n;
-    if (!ok) {
-        if (v->obj) PyBuffer_Release(v);
-        PyErr_Format(PyExc_ValueError, "%s must be a writable C-contiguous float64 array of %zd "
-                     "elements", name, n);
-        return -1;
-    }
-    return 0;
-}
+#include "f64_buffer.h"
 
 static PyObject *point3(double x, double y, double z)
 {
@@ -92,8 +77,8 @@ static PyObject *preview_rays(PyObject *self, PyObject *args)
     }
     Py_ssize_t n = np_ + 1;
     Py_buffer hv, ov;
-    if (get(hits_o, &hv, 2 * n, "hits") < 0) return NULL;
-    if (get(off_o, &ov, np_, "offsets") < 0) {
+    if (f64_buffer(hits_o, &hv, n, 2, 1, "hits") < 0) return NULL;
+    if (f64_buffer(off_o, &ov, np_, 0, 1, "offsets") < 0) {
         PyBuffer_Release(&hv);
         return NULL;
     }
