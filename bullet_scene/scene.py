@@ -375,8 +375,7 @@ class Scene:
 
     def contact_state(self) -> ContactState:
         """The exact contact at the current tcp position and velocity."""
-        p = self.tcp_position()
-        v = self.tcp_velocity() if self.contact_model.uses_velocity else np.zeros(3)
+        p, v = self.tcp_state()
         return self.contact_model.evaluate(p[:2], v[:2])
 
     def tcp_state(self) -> tuple[tuple[float, ...], tuple[float, ...]]:

@@ -82,6 +82,9 @@ def test_tcp_state_and_true_force_at_equal_the_separate_reads(contour, settings)
             got = scene.true_force_at(p, v)
             assert repr(got.tolist()) == repr(want.tolist())
             assert repr(scene.true_force().tolist()) == repr(want.tolist())
+            state = scene.contact_state()  # the contact records from the same one read
+            assert repr(state.force.tolist()) == repr(
+                scene.contact_model.evaluate(pa[:2], va[:2]).force.tolist())
         assert np.hypot(*want) > 1.0  # in contact
 
 
