@@ -18,7 +18,6 @@ controller keeps its Python ``substep``, called from the C loop.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from typing import Any
 
 from bullet_scene.contact import BulletContact, EdgeContact
@@ -28,11 +27,13 @@ from bullet_scene.position_controller import CartesianPositionController
 
 try:  # optional at build time, as the servo
     from bullet_scene._native.substeps import contact_force as _contact_force
+    from bullet_scene._native.substeps import run_plan as _run_plan
     from bullet_scene._native.substeps import run_substeps as _run_substeps
+    from bullet_scene._native.substeps import substeps_plan as _substeps_plan
 except ImportError:  # pragma: no cover - no C compiler at install time
-    _contact_force = _run_substeps = None
+    _contact_force = _run_substeps = _run_plan = _substeps_plan = None
 
-__all__ = ["NATIVE", "native_contact_force", "native_substeps"]
+__all__ = ["NATIVE", "CompiledLoop", "native_contact_force", "native_substeps"]
 
 #: whether the compiled loop was built
 NATIVE = _run_substeps is not None
@@ -45,7 +46,7 @@ def _own(obj: Any, cls: type, method: str) -> bool:
     return type(obj) is cls and method not in vars(obj)
 
 
-def native_substeps(scene: Any) -> Callable[[int], None] | None:
+def native_substeps(scene: Any) -> CompiledLoop | None:
     """The compiled sub-step loop for ``scene``'s current parts, or None (use the Python loop).
 
     Parameters
@@ -55,7 +56,7 @@ def native_substeps(scene: Any) -> Callable[[int], None] | None:
 
     Returns
     -------
-    callable or None
+    CompiledLoop or None
         ``run(n)``: ``n`` physics steps, as ``n`` rounds of ``controller.substep()``,
         ``contact.apply()``, ``pb.stepSimulation(physicsClientId=client)``. None when the
         compiled loop was not built or a part is not exactly the project's class.
@@ -68,22 +69,55 @@ def native_substeps(scene: Any) -> Callable[[int], None] | None:
         return None
     if not (_own(contact, BulletContact, "apply") and type(contact.model) is EdgeContact):
         return None
-    pb, cid = scene.pb, scene.client
-    step = pb.stepSimulation
+    return CompiledLoop(scene, physical)
 
-    def run(n: int) -> None:
-        servo = _servo_args(ctrl) if physical else None
-        args = _contact_args(contact) if contact.enabled else None
-        tau, last = _run_substeps(n, servo, ctrl.substep, args, step, cid)
-        if servo is not None and n > 0:
-            ctrl._i += n
-            ctrl._last_tau = tau
-        if args is None:
+
+class CompiledLoop:
+    """:func:`native_substeps`' answer: ``run(n)`` for one scene's parts, the loop's constants
+    (the pybullet functions, ids, gains, the contact law's parameters: what
+    :func:`_servo_args` and :func:`_contact_args` give) parsed by C once, each sample passing
+    only what changes (the servo's step index, references, integral and gravity feed-forward;
+    the contact's switch, reference point and candidate features). :meth:`fits` says whether
+    it is still the loop of a scene's parts (:class:`bullet_scene.scene.SubSteps` keeps it
+    while it is)."""
+
+    def __init__(self, scene: Any, physical: bool) -> None:
+        self.controller, self.contact = ctrl, contact = scene.controller, scene.contact
+        self.model = contact.model
+        self.physical = physical
+        self._substep = ctrl.substep
+        self._plan = _substeps_plan(_servo_args(ctrl) if physical else None,
+                                    _contact_args(contact), scene.pb.stepSimulation,
+                                    scene.client)
+
+    def fits(self, scene: Any) -> bool:
+        """Whether this is still the loop for ``scene``'s parts (the compiled loop still
+        switched on, the same objects, none patched since, the compiled torque law still asked
+        for where it was)."""
+        ctrl, contact = self.controller, self.contact
+        return (_run_substeps is not None and scene.controller is ctrl and scene.contact is contact
+                and contact.model is self.model and "substep" not in ctrl.__dict__
+                and "apply" not in contact.__dict__
+                and (not self.physical or ctrl.native is not None))
+
+    def __call__(self, n: int) -> None:
+        """``n`` physics steps (the Python loop's state left as that loop leaves it)."""
+        ctrl, contact = self.controller, self.contact
+        model = contact.model
+        enabled = contact.enabled
+        if self.physical:
+            tau, last = _run_plan(self._plan, n, None, ctrl._i, ctrl._ref_rows, ctrl._ie,
+                                  ctrl._gravity, enabled, model._ref, model._cand)
+            if n > 0:
+                ctrl._i += n
+                ctrl._last_tau = tau
+        else:
+            _, last = _run_plan(self._plan, n, self._substep, 0, None, None, None, enabled,
+                                model._ref, model._cand)
+        if not enabled:
             contact.last = []
         elif last is not None:
             contact.last = last
-
-    return run
 
 
 def native_contact_force(contact: Any, x: float, y: float, vx: float,

@@ -54,7 +54,7 @@ import pybullet as _pybullet
 from bullet_scene.arm_stiffness import contact_stiffness_for_total, static_compliance
 from bullet_scene.contact import BulletContact, ContactState, EdgeContact
 from bullet_scene.joint_servo import PhysicalArmController, native_setpoint
-from bullet_scene.native_loop import native_contact_force, native_substeps
+from bullet_scene.native_loop import CompiledLoop, native_contact_force, native_substeps
 from bullet_scene.position_controller import CartesianPositionController
 from bullet_scene.robot import Robot
 from bullet_scene.scene_config import DEFAULT_EDGE_ORIGIN, DEFAULT_EDGE_YAW, SceneConfig
@@ -80,11 +80,14 @@ class SubSteps:
 
     def __init__(self, scene: Scene) -> None:
         self.scene = scene
+        self._native: CompiledLoop | None = None  # the compiled loop of the current parts
 
     def run(self, n: int) -> None:
         """``n`` physics steps with the scene's current controller and contact."""
         scene = self.scene
-        native = native_substeps(scene)  # the same loop in C, where the parts are our own
+        native = self._native  # the same loop in C, where the parts are our own
+        if native is None or not native.fits(scene):
+            native = self._native = native_substeps(scene)
         if native is not None:
             native(n)
             return

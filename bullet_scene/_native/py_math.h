@@ -26,6 +26,20 @@ static int py_hypot(PyObject *fn, double a, double b, double *out)
     return (*out == -1.0 && PyErr_Occurred()) ? -1 : 0;
 }
 
+/* *gt = (math.hypot(a, b) > bound) where only the comparison is wanted: the C library's hypot
+ * and CPython's are both within one ulp of the exact value, so where the C one is more than
+ * 1e-12 (relative) away from the bound both compare the same; only nearer (or NaN) is CPython's
+ * called. 0, or -1 with an exception set. */
+static int py_hypot_gt(PyObject *fn, double a, double b, double bound, int *gt)
+{
+    double h = hypot(a, b), tol = fabs(bound) * 1e-12;
+    if (h > bound + tol) { *gt = 1; return 0; }
+    if (h < bound - tol) { *gt = 0; return 0; }
+    if (py_hypot(fn, a, b, &h) < 0) return -1;
+    *gt = h > bound;
+    return 0;
+}
+
 /* CPython's math.atan2 (Modules/mathmodule.c m_atan2): its special cases, then the C library */
 static inline double py_atan2(double y, double x)
 {

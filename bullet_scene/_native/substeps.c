@@ -23,6 +23,14 @@
  *           their own interior(x, y)); reselect(x, y) re-selects them and returns the list.
  * Returns tau: the torques of the last step (a list) or None; last: the last step's contacts
  * [(fx, fy, d, nx, ny), ...] or None.
+ *
+ * substeps_plan(servo, contact, step, cid) -> plan, then run_plan(plan, n, substep, i0,
+ * ref_rows, ie, grav, contact_on, ref, cand) -> (tau, last) sample after sample: the same loop
+ * with the tuples' constants parsed once (a run's pybullet functions, ids, gains and contact
+ * parameters) and only the state that changes from sample to sample passed in.
+ *
+ * The re-selection test |(x, y) - ref| > margin only compares the hypot: py_hypot_gt decides
+ * it with the C library's hypot where that is clear by far more than either's rounding.
  */
 #include "servo_law.h"
 #include "py_math.h"
@@ -42,6 +50,7 @@ typedef struct {
 } Contact;
 
 static PyObject *S_pcid, *S_forces_pcid; /* kwnames */
+static PyObject *S_zero, *S_one; /* the ints 0 and 1 */
 
 static double py_fmod(double vx, double wx) /* CPython's float % (wx != 0) */
 {
@@ -121,11 +130,8 @@ static int tuple_lt(const Raw *a, const Raw *b) /* Python's (d, nx, ny) < (d, nx
 static int contact_raw(Contact *C, double x, double y)
 {
     int reselect = !C->has_ref;
-    if (!reselect) {
-        double dist;
-        if (py_hypot(C->hypot, x - C->ref_x, y - C->ref_y, &dist) < 0) return -1;
-        reselect = dist > C->margin;
-    }
+    if (!reselect && py_hypot_gt(C->hypot, x - C->ref_x, y - C->ref_y, C->margin, &reselect) < 0)
+        return -1;
     if (reselect) {
         PyObject *cand = PyObject_CallFunction(C->reselect, "dd", x, y);
         if (!cand) return -1;
@@ -205,9 +211,22 @@ static int contact_forces(Contact *C, double x, double y, double vx, double vy)
     return 0;
 }
 
+/* a tuple of n floats (what Py_BuildValue("(d...)") builds, without parsing a format) */
+static PyObject *float_tuple(const double *v, int n)
+{
+    PyObject *t = PyTuple_New(n);
+    for (int i = 0; t && i < n; i++) {
+        PyObject *x = PyFloat_FromDouble(v[i]);
+        if (!x) Py_CLEAR(t);
+        else PyTuple_SET_ITEM(t, i, x);
+    }
+    return t;
+}
+
 static PyObject *tuple3(double a, double b, double c)
 {
-    return Py_BuildValue("(ddd)", a, b, c);
+    const double v[3] = {a, b, c};
+    return float_tuple(v, 3);
 }
 
 /* BulletContact.apply: read the roller centre, evaluate, apply the forces; 0 or -1 */
@@ -215,11 +234,8 @@ static int contact_apply(Contact *C, PyObject *cid)
 {
     /* positional (body, link, computeLinkVelocity, computeForwardKinematics, client) as the
      * Python path passes them (the ints 1 / 0: small ints, never freed) */
-    PyObject *one = PyLong_FromLong(1), *uv = PyLong_FromLong(C->uses_velocity ? 1 : 0);
-    if (!one || !uv) { Py_XDECREF(one); Py_XDECREF(uv); return -1; }
-    PyObject *args[5] = {C->body, C->centre_link, uv, one, cid};
+    PyObject *args[5] = {C->body, C->centre_link, C->uses_velocity ? S_one : S_zero, S_one, cid};
     PyObject *st = PyObject_Vectorcall(C->get_link_state, args, 5, NULL);
-    Py_DECREF(one); Py_DECREF(uv);
     if (!st) return -1;
     double p[3], vx = 0.0, vy = 0.0;
     PyObject *pos = PySequence_GetItem(st, 4);
@@ -271,7 +287,7 @@ static PyObject *contact_last(Contact *C)
     if (!l) return NULL;
     for (int i = 0; i < C->nf; i++) {
         double *o = C->f[i];
-        PyObject *t = Py_BuildValue("(ddddd)", o[0], o[1], o[2], o[3], o[4]);
+        PyObject *t = float_tuple(o, 5);
         if (!t) { Py_DECREF(l); return NULL; }
         PyList_SET_ITEM(l, i, t);
     }
@@ -291,8 +307,6 @@ static void servo_close(Servo *S)
 {
     if (S->friction) friction_close(&S->fr);
     S->friction = 0;
-    if (S->have_rows_view) PyBuffer_Release(&S->rows_view);
-    S->have_rows_view = 0;
 }
 
 /* ref_rows: a non-empty list of rows, or a C-contiguous float64 array of rows of 6 */
@@ -316,30 +330,45 @@ static int servo_rows(Servo *S)
     return -1;
 }
 
-static int servo_open(PyObject *t, Servo *S)
+/* the sample's state: ref_rows, the step index i0, the integral ie (a list of 6, updated in
+ * place) and the gravity feed-forward; 0 or -1 (nothing held then) */
+static int servo_sample(Servo *S, PyObject *rows, Py_ssize_t i0, PyObject *ie_o, PyObject *grav_o)
 {
-    PyObject *kv_o, *grav_o, *tmax_o, *fric;
-    S->friction = S->have_rows_view = 0;
-    if (!PyArg_ParseTuple(t, "OOOOOOnOddOOOdO", &S->get_states, &S->set_torques, &S->body,
-                          &S->joints, &S->mode, &S->rows, &S->i0, &kv_o, &S->kpos, &S->ki,
-                          &S->ie_o, &grav_o, &tmax_o, &S->dt, &fric))
-        return -1;
-    if (!PyList_Check(S->ie_o) || PyList_GET_SIZE(S->ie_o) != NJ) {
+    if (!PyList_Check(ie_o) || PyList_GET_SIZE(ie_o) != NJ) {
         PyErr_SetString(PyExc_TypeError, "ie must be a list of 6 floats");
         return -1;
     }
-    if (read6(kv_o, S->kv, "kv") || read6(S->ie_o, S->ie, "ie") || read6(grav_o, S->grav, "grav")
-        || read6(tmax_o, S->tmax, "tmax"))
+    if (read6(ie_o, S->ie, "ie") || read6(grav_o, S->grav, "grav")) return -1;
+    S->rows = rows;
+    S->i0 = i0;
+    S->ie_o = ie_o;
+    S->have_rows_view = 0;
+    return servo_rows(S);
+}
+
+/* the servo's constants from its tuple (the state in it is read by servo_sample) */
+static int servo_open(PyObject *t, Servo *S, PyObject **rows, Py_ssize_t *i0, PyObject **ie_o,
+                      PyObject **grav_o)
+{
+    PyObject *kv_o, *tmax_o, *fric;
+    S->friction = S->have_rows_view = 0;
+    if (!PyArg_ParseTuple(t, "OOOOOOnOddOOOdO", &S->get_states, &S->set_torques, &S->body,
+                          &S->joints, &S->mode, rows, i0, &kv_o, &S->kpos, &S->ki,
+                          ie_o, grav_o, &tmax_o, &S->dt, &fric))
         return -1;
+    if (read6(kv_o, S->kv, "kv") || read6(tmax_o, S->tmax, "tmax")) return -1;
     if (fric != Py_None) {
         if (friction_open(fric, &S->fr) < 0) return -1;
         S->friction = 1;
     }
-    if (servo_rows(S) < 0) {
-        servo_close(S);
-        return -1;
-    }
     return 0;
+}
+
+/* the end of a sample: the rows' view released */
+static void servo_done(Servo *S)
+{
+    if (S->have_rows_view) PyBuffer_Release(&S->rows_view);
+    S->have_rows_view = 0;
 }
 
 /* PhysicalArmController.substep number i of the sample; 0 or -1 */
@@ -369,6 +398,23 @@ static int servo_step(Servo *S, Py_ssize_t i, PyObject *cid)
     return 0;
 }
 
+/* the sample's state: the reference point ref (None or (x, y)) and the candidates cand (a
+ * list, held in C->cand); 0 or -1 (nothing held then) */
+static int contact_sample(Contact *C, PyObject *ref, PyObject *cand)
+{
+    C->nf = 0;
+    if (!PyList_Check(cand)) {
+        PyErr_SetString(PyExc_TypeError, "cand must be a list of features");
+        return -1;
+    }
+    C->has_ref = ref != Py_None;
+    if (C->has_ref && !PyArg_ParseTuple(ref, "dd", &C->ref_x, &C->ref_y)) return -1;
+    Py_INCREF(cand);
+    C->cand = cand;
+    return 0;
+}
+
+/* the contact's constants and its state (contact_sample) from its tuple; 0 or -1 */
 static int contact_open(PyObject *t, Contact *C)
 {
     PyObject *ref, *cand, *types;
@@ -381,15 +427,7 @@ static int contact_open(PyObject *t, Contact *C)
                           &C->hypot))
         return -1;
     if (!PyArg_ParseTuple(types, "OOO", &C->seg_t, &C->arc_t, &C->corner_t)) return -1;
-    if (!PyList_Check(cand)) {
-        PyErr_SetString(PyExc_TypeError, "cand must be a list of features");
-        return -1;
-    }
-    C->has_ref = ref != Py_None;
-    if (C->has_ref && !PyArg_ParseTuple(ref, "dd", &C->ref_x, &C->ref_y)) return -1;
-    Py_INCREF(cand);
-    C->cand = cand;
-    return 0;
+    return contact_sample(C, ref, cand);
 }
 
 /* contact_force(contact, x, y, vx, vy) -> (fx, fy): EdgeContact.force at the roller centre
@@ -415,36 +453,22 @@ static PyObject *contact_force(PyObject *self, PyObject *args)
     return out;
 }
 
-static PyObject *run_substeps(PyObject *self, PyObject *args)
+/* n physics steps with the servo S (or the callable substep) and the contact C (or none),
+ * both opened for this sample; closes the sample (the integral stored back, the rows' view
+ * and the candidates released) -> (tau, last) or NULL */
+static PyObject *loop(Py_ssize_t n, Servo *S, PyObject *substep, Contact *C, PyObject *step,
+                      PyObject *cid)
 {
-    Py_ssize_t n;
-    PyObject *servo_t, *substep, *contact_t, *step, *cid;
-    Servo S;
-    Contact C;
-    int have_servo = 0, have_contact = 0, ok = 0;
-    (void)self;
-    if (!PyArg_ParseTuple(args, "nOOOOO", &n, &servo_t, &substep, &contact_t, &step, &cid))
-        return NULL;
-    if (servo_t != Py_None) {
-        if (servo_open(servo_t, &S) < 0) return NULL;
-        have_servo = 1;
-    } else if (!PyCallable_Check(substep)) {
-        PyErr_SetString(PyExc_TypeError, "substep must be callable when servo is None");
-        return NULL;
-    }
-    if (contact_t != Py_None) {
-        if (contact_open(contact_t, &C) < 0) goto done;
-        have_contact = 1;
-    }
+    int ok = 0;
     for (Py_ssize_t s = 0; s < n; s++) {
-        if (have_servo) {
-            if (servo_step(&S, S.i0 + s, cid) < 0) goto done;
+        if (S) {
+            if (servo_step(S, S->i0 + s, cid) < 0) goto done;
         } else {
             PyObject *res = PyObject_CallNoArgs(substep);
             if (!res) goto done;
             Py_DECREF(res);
         }
-        if (have_contact && contact_apply(&C, cid) < 0) goto done;
+        if (C && contact_apply(C, cid) < 0) goto done;
         PyObject *a[1] = {cid};
         PyObject *res = PyObject_Vectorcall(step, a, 0, S_pcid);
         if (!res) goto done;
@@ -453,28 +477,160 @@ static PyObject *run_substeps(PyObject *self, PyObject *args)
     ok = 1;
 done:;
     PyObject *out = NULL;
-    if (have_servo) { /* the integral as far as it got, as the Python path leaves it */
+    if (S) { /* the integral as far as it got, as the Python path leaves it */
         PyObject *et, *ev, *tb;
         PyErr_Fetch(&et, &ev, &tb);
-        if (store6(S.ie_o, S.ie) < 0) ok = 0;
+        if (store6(S->ie_o, S->ie) < 0) ok = 0;
         if (et) PyErr_Restore(et, ev, tb);
     }
     if (ok) {
-        PyObject *tau = have_servo && n > 0 ? list6(S.tau) : Py_NewRef(Py_None);
-        PyObject *last = have_contact && n > 0 ? contact_last(&C) : Py_NewRef(Py_None);
+        PyObject *tau = S && n > 0 ? list6(S->tau) : Py_NewRef(Py_None);
+        PyObject *last = C && n > 0 ? contact_last(C) : Py_NewRef(Py_None);
         if (tau && last) out = PyTuple_Pack(2, tau, last);
         Py_XDECREF(tau);
         Py_XDECREF(last);
     }
-    if (have_servo) servo_close(&S);
-    if (have_contact) Py_XDECREF(C.cand);
+    if (S) servo_done(S);
+    if (C) Py_CLEAR(C->cand);
     return out;
+}
+
+static PyObject *run_substeps(PyObject *self, PyObject *args)
+{
+    Py_ssize_t n, i0;
+    PyObject *servo_t, *substep, *contact_t, *step, *cid, *rows, *ie_o, *grav_o;
+    Servo S;
+    Contact C;
+    int have_servo = 0;
+    (void)self;
+    if (!PyArg_ParseTuple(args, "nOOOOO", &n, &servo_t, &substep, &contact_t, &step, &cid))
+        return NULL;
+    if (servo_t != Py_None) {
+        if (servo_open(servo_t, &S, &rows, &i0, &ie_o, &grav_o) < 0) return NULL;
+        have_servo = 1;
+        if (servo_sample(&S, rows, i0, ie_o, grav_o) < 0) {
+            servo_close(&S);
+            return NULL;
+        }
+    } else if (!PyCallable_Check(substep)) {
+        PyErr_SetString(PyExc_TypeError, "substep must be callable when servo is None");
+        return NULL;
+    }
+    PyObject *out = NULL;
+    if (contact_t != Py_None && contact_open(contact_t, &C) < 0) {
+        if (have_servo) servo_done(&S);
+    } else {
+        out = loop(n, have_servo ? &S : NULL, substep, contact_t != Py_None ? &C : NULL, step,
+                   cid);
+    }
+    if (have_servo) servo_close(&S);
+    return out;
+}
+
+/* A plan: the loop's constants parsed once (a run's servo and contact tuples, held), for
+ * run_plan to step sample after sample with only the state that changes passed in. */
+typedef struct {
+    PyObject *servo_t, *contact_t, *step, *cid; /* owned; servo_t, contact_t may be None */
+    Servo S;
+    Contact C;
+} Plan;
+
+static const char *PLAN = "bullet_scene._native.substeps.Plan";
+
+static void plan_free(PyObject *capsule)
+{
+    Plan *p = PyCapsule_GetPointer(capsule, PLAN);
+    if (!p) return;
+    if (p->servo_t != Py_None) servo_close(&p->S);
+    Py_XDECREF(p->servo_t);
+    Py_XDECREF(p->contact_t);
+    Py_XDECREF(p->step);
+    Py_XDECREF(p->cid);
+    PyMem_Free(p);
+}
+
+/* substeps_plan(servo, contact, step, cid) -> plan: the tuples of run_substeps (their state
+ * items checked now, then taken from run_plan's arguments) */
+static PyObject *substeps_plan(PyObject *self, PyObject *args)
+{
+    PyObject *servo_t, *contact_t, *step, *cid, *rows, *ie_o, *grav_o;
+    Py_ssize_t i0;
+    (void)self;
+    if (!PyArg_ParseTuple(args, "OOOO", &servo_t, &contact_t, &step, &cid)) return NULL;
+    Plan *p = PyMem_Calloc(1, sizeof(Plan));
+    if (!p) return PyErr_NoMemory();
+    if (servo_t != Py_None) {
+        if (servo_open(servo_t, &p->S, &rows, &i0, &ie_o, &grav_o) < 0) goto fail;
+        if (servo_sample(&p->S, rows, i0, ie_o, grav_o) < 0) {
+            servo_close(&p->S);
+            goto fail;
+        }
+        servo_done(&p->S);
+    }
+    if (contact_t != Py_None) {
+        if (contact_open(contact_t, &p->C) < 0) {
+            if (servo_t != Py_None) servo_close(&p->S);
+            goto fail;
+        }
+        Py_CLEAR(p->C.cand);
+    }
+    p->servo_t = Py_NewRef(servo_t);
+    p->contact_t = Py_NewRef(contact_t);
+    p->step = Py_NewRef(step);
+    p->cid = Py_NewRef(cid);
+    PyObject *cap = PyCapsule_New(p, PLAN, plan_free);
+    if (!cap) {
+        if (servo_t != Py_None) servo_close(&p->S);
+        Py_DECREF(servo_t); Py_DECREF(contact_t); Py_DECREF(step); Py_DECREF(cid);
+        PyMem_Free(p);
+    }
+    return cap;
+fail:
+    PyMem_Free(p);
+    return NULL;
+}
+
+/* run_plan(plan, n, substep, i0, ref_rows, ie, grav, contact_on, ref, cand) -> (tau, last):
+ * run_substeps with the plan's constants and this sample's state (servo items unused where
+ * the plan has no servo, the contact's where contact_on is false or the plan has none) */
+static PyObject *run_plan(PyObject *self, PyObject *const *a, Py_ssize_t na)
+{
+    (void)self;
+    if (na != 10) {
+        PyErr_SetString(PyExc_TypeError, "run_plan takes 10 arguments");
+        return NULL;
+    }
+    Plan *p = PyCapsule_GetPointer(a[0], PLAN);
+    if (!p) return NULL;
+    Py_ssize_t n = PyLong_AsSsize_t(a[1]);
+    if (n == -1 && PyErr_Occurred()) return NULL;
+    Servo *S = p->servo_t != Py_None ? &p->S : NULL;
+    Contact *C = p->contact_t != Py_None && PyObject_IsTrue(a[7]) == 1 ? &p->C : NULL;
+    if (PyErr_Occurred()) return NULL;
+    if (S) {
+        Py_ssize_t i0 = PyLong_AsSsize_t(a[3]);
+        if ((i0 == -1 && PyErr_Occurred()) || servo_sample(S, a[4], i0, a[5], a[6]) < 0)
+            return NULL;
+    } else if (!PyCallable_Check(a[2])) {
+        PyErr_SetString(PyExc_TypeError, "substep must be callable when servo is None");
+        return NULL;
+    }
+    if (C && contact_sample(C, a[8], a[9]) < 0) {
+        if (S) servo_done(S);
+        return NULL;
+    }
+    return loop(n, S, a[2], C, p->step, p->cid);
 }
 
 static PyMethodDef methods[] = {
     {"contact_force", contact_force, METH_VARARGS,
      "contact_force(contact, x, y, vx, vy) -> (fx, fy): the contact law's total force at one "
      "roller centre (bit-identical to EdgeContact.force)."},
+    {"substeps_plan", substeps_plan, METH_VARARGS,
+     "substeps_plan(servo, contact, step, cid) -> plan: run_substeps' constants, parsed once."},
+    {"run_plan", (PyCFunction)(void (*)(void))run_plan, METH_FASTCALL,
+     "run_plan(plan, n, substep, i0, ref_rows, ie, grav, contact_on, ref, cand) -> (tau, last): "
+     "run_substeps with a plan's constants and one sample's state."},
     {"run_substeps", run_substeps, METH_VARARGS,
      "run_substeps(n, servo, substep, contact, step, cid) -> (tau, last): n physics steps of "
      "servo, contact and stepSimulation (see bullet_scene.native_loop)."},
@@ -490,6 +646,8 @@ PyMODINIT_FUNC PyInit_substeps(void)
 {
     S_pcid = Py_BuildValue("(s)", "physicsClientId");
     S_forces_pcid = Py_BuildValue("(ss)", "forces", "physicsClientId");
-    if (!S_pcid || !S_forces_pcid) return NULL;
+    S_zero = PyLong_FromLong(0);
+    S_one = PyLong_FromLong(1);
+    if (!S_pcid || !S_forces_pcid || !S_zero || !S_one) return NULL;
     return PyModule_Create(&module);
 }
