@@ -62,6 +62,12 @@ static int read_states(PyObject *states, double *q, double *qd)
     }
     for (int j = 0; j < NJ; j++) {
         PyObject *st = PySequence_Fast_GET_ITEM(fast, j);
+        if (PyTuple_CheckExact(st) && PyTuple_GET_SIZE(st) >= 2) { /* pybullet's answer */
+            q[j] = PyFloat_AsDouble(PyTuple_GET_ITEM(st, 0));
+            qd[j] = PyFloat_AsDouble(PyTuple_GET_ITEM(st, 1));
+            if (PyErr_Occurred()) { Py_DECREF(fast); return -1; }
+            continue;
+        }
         PyObject *a = PySequence_GetItem(st, 0), *b = a ? PySequence_GetItem(st, 1) : NULL;
         if (!a || !b) { Py_XDECREF(a); Py_DECREF(fast); return -1; }
         q[j] = PyFloat_AsDouble(a);
@@ -142,7 +148,8 @@ static int friction_add(Friction *f, const double *qd, double *tau)
         w[j] = f->g[j] * qd[j];
         th[j] = w[j] / f->ws;
     }
-    PyObject *res = PyObject_CallFunctionObjArgs(f->tanh, f->buf, f->buf, NULL); /* in place */
+    PyObject *args[2] = {f->buf, f->buf};
+    PyObject *res = PyObject_Vectorcall(f->tanh, args, 2, NULL); /* in place */
     if (!res) return -1;
     Py_DECREF(res);
     for (int j = 0; j < NJ; j++) {
