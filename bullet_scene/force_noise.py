@@ -50,6 +50,7 @@ sensor read this way is nearly noise-free against the paper's 3.5 N band.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -195,6 +196,7 @@ class Jr3Sensor(ForceNoise):
         self._Ad_c, self._Lq_c = np.ascontiguousarray(self._Ad), np.ascontiguousarray(self._Lq)
         self._drive_c = np.ascontiguousarray(self._drive[0])
         self._mode = _matmul_mode(self._AdT, self._LqT)
+        self._w = np.empty((2, stage))  # the compiled step's noise draw
 
     @property
     def reading_std(self) -> float:
@@ -212,17 +214,19 @@ class Jr3Sensor(ForceNoise):
         self._x = f[:, None] * self._xss[None, :] + self.rng.standard_normal((2, self.stage)) @ self._Lp.T
         return self._out()
 
-    def step(self, force: np.ndarray) -> np.ndarray:
+    def step(self, force: Sequence[float]) -> np.ndarray:
+        if self.stage and self._mode is not None and self._x.flags.c_contiguous:
+            # the same step in C, after the same draw from the same Generator (into the
+            # buffer: the same numbers as a new array of them)
+            w = self._w
+            self.rng.standard_normal(out=w)
+            y = np.empty(2)
+            _jr3_step(self._x, self._Ad_c, self._drive_c, self._Lq_c, w, float(force[0]),
+                      float(force[1]), self.count, self.quantise, self._mode, y)
+            return y
         f = np.asarray(force, float)[:2]
         if self.stage == 0:
             return self._raw(f)
-        if self._mode is not None and self._x.flags.c_contiguous:
-            # the same step in C, after the same draw from the same Generator
-            w = self.rng.standard_normal((2, self.stage))
-            y = np.empty(2)
-            _jr3_step(self._x, self._Ad_c, self._drive_c, self._Lq_c, w, float(f[0]),
-                      float(f[1]), self.count, self.quantise, self._mode, y)
-            return y
         # x <- A^n x + (I - A^n) x_ss u + w over the samples of one T, input held
         self._x = (self._x @ self._AdT + f[:, None] * self._drive
                    + self.rng.standard_normal((2, self.stage)) @ self._LqT)

@@ -342,10 +342,10 @@ class Scene:
         """Run one sample ``T`` of physics: controller sub-steps, contact force every sub-step."""
         if not self._is_reset:
             raise CosimError("Scene.reset() must be called before advance_sample()")
-        self._run_substeps()
+        self.substeps.run(self._substeps)
         self._sample += 1
         if self._noise_model is not None:
-            self._reading = self._noise_model.step(self.force_sensor.force_world()[:2])
+            self._reading = self._noise_model.step(self.force_sensor.force_xy())
         elif self.force_sensor.noise_std > 0:
             self._noise = self.force_sensor.rng.normal(0.0, self.force_sensor.noise_std, 2)
 

@@ -335,6 +335,13 @@ class WristForceSensor:
         ox, oy, oz = self._offset_f
         return np.array([-(rx - ox), -(ry - oy), -(rz - oz)])
 
+    def force_xy(self) -> tuple[float, float]:
+        """:meth:`force_world`'s ``(x, y)`` as two floats, N (the same numbers, no array: what
+        the force-noise model reads every sample)."""
+        rx, ry, _ = self._reaction()
+        ox, oy, _ = self._offset_f
+        return -(rx - ox), -(ry - oy)
+
     def read(self) -> np.ndarray:
         """Measured force in the tool frame's ``(x, y)`` (= world axes), N, with noise."""
         f = self.force_world()[:2]
