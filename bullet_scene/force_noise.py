@@ -52,6 +52,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -59,10 +60,11 @@ import scipy.linalg
 from controllers.errors import CosimError
 
 try:  # the step in C (optional at build time; bit-identical where numpy's matmul is reproduced)
-    from bullet_scene._native.jr3 import jr3_step as _jr3_step
+    from bullet_scene._native.jr3 import jr3_plan as _jr3_plan
+    from bullet_scene._native.jr3 import jr3_run as _jr3_run
     from bullet_scene._native.jr3 import small_matmul as _small_matmul
 except ImportError:  # pragma: no cover - no C compiler at install time
-    _jr3_step = _small_matmul = None
+    _jr3_plan = _jr3_run = _small_matmul = None
 
 __all__ = [
     "FORCE_NOISE_MODELS",
@@ -172,6 +174,8 @@ class Jr3Sensor(ForceNoise):
         self.count = full_scale / JR3_COUNTS
         self.n_internal = max(1, round(T * sample_rate))
         sigma = noise_counts * self.count
+        self._plan: Any = None  # the compiled step's operands (_make_plan), for _plan_x
+        self._plan_x: np.ndarray | None = None
         if stage == 0:  # unfiltered: the last raw sample
             self._Ad = np.zeros((0, 0))
             self._std0 = sigma
@@ -215,14 +219,14 @@ class Jr3Sensor(ForceNoise):
         return self._out()
 
     def step(self, force: Sequence[float]) -> np.ndarray:
-        if self.stage and self._mode is not None and self._x.flags.c_contiguous:
+        x = self._x
+        if self.stage and self._mode is not None and (
+                x is self._plan_x or (x.flags.c_contiguous and self._make_plan())):
             # the same step in C, after the same draw from the same Generator (into the
-            # buffer: the same numbers as a new array of them)
-            w = self._w
-            self.rng.standard_normal(out=w)
+            # plan's buffer: the same numbers as a new array of them)
+            self.rng.standard_normal(out=self._w)
             y = np.empty(2)
-            _jr3_step(self._x, self._Ad_c, self._drive_c, self._Lq_c, w, float(force[0]),
-                      float(force[1]), self.count, self.quantise, self._mode, y)
+            _jr3_run(self._plan, float(force[0]), float(force[1]), y)
             return y
         f = np.asarray(force, float)[:2]
         if self.stage == 0:
@@ -231,6 +235,15 @@ class Jr3Sensor(ForceNoise):
         self._x = (self._x @ self._AdT + f[:, None] * self._drive
                    + self.rng.standard_normal((2, self.stage)) @ self._LqT)
         return self._out()
+
+    def _make_plan(self) -> bool:
+        """The compiled step's plan for the current state array (its operands' buffers held:
+        :func:`bullet_scene._native.jr3.jr3_plan`); True. A new state array (``reset``, the
+        numpy step) makes a new plan; ``_mode`` set to None asks for the numpy step."""
+        self._plan = _jr3_plan(self._x, self._Ad_c, self._drive_c, self._Lq_c, self._w,
+                               self.count, self.quantise, self._mode)
+        self._plan_x = self._x
+        return True
 
     def _raw(self, f: np.ndarray) -> np.ndarray:
         y = f + self._std0 * self.rng.standard_normal(2)

@@ -217,9 +217,10 @@ class RobotSide:
     def advance(self) -> bool:
         """Hand x_sp(k) to the robot controller and advance the world by T; False on a robot fault
         (the fault is then the end reason)."""
+        world = self.world
         with self._faults:
-            self.world.set_setpoint(np.array([self.spx, self.spy]))
-            self.world.advance_sample()
+            world.set_setpoint((self.spx, self.spy))  # two floats: no array to build per sample
+            world.advance_sample()
         if self.phases.end_reason:  # ended
             return False
         self.phases.tick()

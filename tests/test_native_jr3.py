@@ -4,7 +4,7 @@ handling."""
 
 import numpy as np
 import pytest
-from bullet_scene._native.jr3 import jr3_step, small_matmul
+from bullet_scene._native.jr3 import jr3_plan, jr3_run, jr3_step, small_matmul
 
 from bullet_scene.force_noise import Jr3Sensor
 
@@ -20,14 +20,17 @@ def _pair(stage, quantise, noise_counts=1.0):
 @pytest.mark.parametrize("stage", [1, 3, 6])
 @pytest.mark.parametrize("quantise", [True, False])
 def test_the_compiled_step_equals_the_numpy_step(stage, quantise):
-    """600 steps of forces from 1 mN to 10 N, zero forces among them: the same readings and
-    the same filter state, byte for byte (the sign of zero included), from the same draws."""
+    """600 steps of forces from 1 mN to 10 N, zero forces among them, a reset half-way: the
+    same readings and the same filter state, byte for byte (the sign of zero included), from
+    the same draws."""
     a, b = _pair(stage, quantise)
     f = np.array([3.0, -11.0])
     assert a.reset(f).tobytes() == b.reset(f).tobytes()
     rng = np.random.default_rng(1)
     for k in range(600):
         f = rng.normal(size=2) * 10.0 ** rng.integers(-3, 2) if k % 50 else np.zeros(2)
+        if k == 300:  # a new state array: the compiled step's plan is made anew
+            assert a.reset(f).tobytes() == b.reset(f).tobytes()
         ya, yb = a.step(f), b.step(f)
         assert ya.tobytes() == yb.tobytes(), k
         assert a._x.tobytes() == b._x.tobytes(), k
@@ -74,3 +77,26 @@ def test_jr3_step_error_handling():
         jr3_step(x, ad, dr, lq, w, 1.0, 2.0, 0.01, True, 0, np.frombuffer(bytes(16)))
     with pytest.raises(ValueError, match="B must be"):
         small_matmul(x, np.zeros((2, 3)), 0, np.empty((2, 3)))
+
+
+def test_jr3_plan_steps_as_jr3_step_and_checks_its_operands():
+    """jr3_run over a plan is jr3_step with the same operands (x updated in place, the same
+    reading); the plan checks the operands as jr3_step does."""
+    rng = np.random.default_rng(3)
+    s = 3
+    ad, dr, lq = rng.normal(size=(s, s)), rng.normal(size=s), rng.normal(size=(s, s))
+    x1, w = rng.normal(size=(2, s)), rng.normal(size=(2, s))
+    x2, y1, y2 = x1.copy(), np.empty(2), np.empty(2)
+    plan = jr3_plan(x2, ad, dr, lq, w, 0.01, True, 0)
+    for k in range(3):
+        jr3_step(x1, ad, dr, lq, w, 1.0 + k, -2.0, 0.01, True, 0, y1)
+        jr3_run(plan, 1.0 + k, -2.0, y2)
+        assert (x1.tobytes(), y1.tobytes()) == (x2.tobytes(), y2.tobytes())
+    with pytest.raises(ValueError, match="Lq must be"):
+        jr3_plan(x2, ad, dr, np.eye(s + 1), w, 0.01, True, 0)
+    with pytest.raises(ValueError, match="mode must be"):
+        jr3_plan(x2, ad, dr, lq, w, 0.01, True, 5)
+    with pytest.raises(TypeError, match="4 arguments"):
+        jr3_run(plan, 1.0, 2.0)
+    with pytest.raises(ValueError, match="y must be a writable"):
+        jr3_run(plan, 1.0, 2.0, np.empty(3))

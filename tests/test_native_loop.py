@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 from bullet_scene._native.servo import servo_refs
-from bullet_scene._native.substeps import run_substeps
+from bullet_scene._native.substeps import run_plan, run_substeps, substeps_plan
 
 import bullet_scene.native_loop as native_loop
 from bullet_scene.edges import ArcFloats, Corner, SegmentFloats
@@ -228,3 +228,30 @@ def test_contact_force_error_handling():
         args[16] = lambda x, y: 1 / 0
         with pytest.raises(ZeroDivisionError):
             contact_force(tuple(args), 0.45, 0.0, 0.0, 0.0)
+
+
+def test_a_plan_runs_the_loop_of_its_tuples():
+    """run_plan over substeps_plan(servo, contact, ...) with the tuples' state is run_substeps
+    of the same tuples: the same torques, contacts and integral; its state comes from its
+    arguments (the servo's step index, references, integral, gravity; the contact's switch,
+    reference point and candidates), its constants from the plan."""
+    cand = [SegmentFloats(0.46, -1.0, 0.0, 1.0, 0.0, 2.0)]
+    ie_a, ie_b = [0.0] * 6, [0.0] * 6
+    out_a = run_substeps(3, _servo(ie=ie_a), None, _contact(cand), _step, 0)
+    plan = substeps_plan(_servo(ie=[9.0] * 6), _contact([]), _step, 0)
+    rows = [[0.1] * 6] * 3
+    out_b = run_plan(plan, 3, None, 0, rows, ie_b, [0.0] * 6, True, (0.4505, 0.0), cand)
+    assert repr(out_a) == repr(out_b) and out_a[1]  # in contact
+    assert ie_a == ie_b
+    assert run_plan(plan, 3, None, 0, rows, ie_b, [0.0] * 6, False, None, cand)[1] is None
+    with pytest.raises(TypeError, match="10 arguments"):
+        run_plan(plan, 3)
+    with pytest.raises(TypeError, match="ie must be a list of 6"):
+        run_plan(plan, 1, None, 0, rows, [0.0] * 5, [0.0] * 6, True, None, cand)
+    with pytest.raises(TypeError, match="cand must be a list"):
+        run_plan(plan, 1, None, 0, rows, ie_b, [0.0] * 6, True, None, ())
+    free = substeps_plan(None, None, _step, 0)  # the ideal arm's: its Python substep
+    calls = []
+    assert run_plan(free, 2, lambda: calls.append(1), 0, None, None, None, True, None,
+                    []) == (None, None)
+    assert calls == [1, 1]

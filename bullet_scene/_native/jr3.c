@@ -13,6 +13,9 @@
  * a_0 b_0, then the fma chain; 2: the plain sum from k = 0), so that the step gives the same
  * bits (built with -ffp-contract=off). np.round is rint (half to even, the sign of zero kept).
  *
+ * jr3_plan(x, Ad, drive, Lq, w, count, quantise, mode) -> plan, then jr3_run(plan, fx, fy, y)
+ * sample after sample: the same step with the operands' buffers checked and held once.
+ *
  * small_matmul(a, B, mode, out): out = a @ B.T in form ``mode`` (a (2, s), B (s, s)), for the
  * probe.
  */
@@ -34,6 +37,25 @@ static inline double dot(int mode, const double *a, const double *b, Py_ssize_t 
     else acc = a[k] * b[k], k = 1;
     for (; k < s; k++) acc = mode == 2 ? acc + a[k] * b[k] : fma(a[k], b[k], acc);
     return acc;
+}
+
+/* the step once every operand is a float64 C array (x (2, s) updated, y (2,) written) */
+static void step_core(double *x, const double *ad, const double *dr, const double *lq,
+                      const double *w, Py_ssize_t s, double fx, double fy, double count,
+                      int quantise, int mode, double *y)
+{
+    double nx[2 * MAX_STAGES];
+    const double f[2] = {fx, fy};
+    for (int i = 0; i < 2; i++)
+        for (Py_ssize_t j = 0; j < s; j++) {
+            double a = dot(mode, x + i * s, ad + j * s, s) + f[i] * dr[j];
+            nx[i * s + j] = a + dot(mode, w + i * s, lq + j * s, s);
+        }
+    memcpy(x, nx, sizeof(double) * 2 * (size_t)s);
+    for (int i = 0; i < 2; i++) {
+        double v = x[i * s + s - 1];
+        y[i] = quantise ? rint(v / count) * count : v;
+    }
 }
 
 static int check_mode(int mode)
@@ -77,18 +99,7 @@ static PyObject *jr3_step(PyObject *self, PyObject *args)
     have_w = 1;
     if (f64_buffer(y_o, &yv, 2, 0, 1, "y") < 0) goto done;
     have_y = 1;
-    double *x = xv.buf, *y = yv.buf, nx[2 * MAX_STAGES];
-    const double *ad = av.buf, *dr = dv.buf, *lq = lv.buf, *w = wv.buf, f[2] = {fx, fy};
-    for (int i = 0; i < 2; i++)
-        for (Py_ssize_t j = 0; j < s; j++) {
-            double a = dot(mode, x + i * s, ad + j * s, s) + f[i] * dr[j];
-            nx[i * s + j] = a + dot(mode, w + i * s, lq + j * s, s);
-        }
-    memcpy(x, nx, sizeof(double) * 2 * (size_t)s);
-    for (int i = 0; i < 2; i++) {
-        double v = x[i * s + s - 1];
-        y[i] = quantise ? rint(v / count) * count : v;
-    }
+    step_core(xv.buf, av.buf, dv.buf, lv.buf, wv.buf, s, fx, fy, count, quantise, mode, yv.buf);
     result = Py_None;
     Py_INCREF(result);
 done:
@@ -136,7 +147,91 @@ static PyObject *small_matmul(PyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
+/* A plan: jr3_step's operands but the force and the reading, their views held (the arrays
+ * kept alive and unresized) for jr3_run to step sample after sample */
+enum { P_X, P_AD, P_DR, P_LQ, P_W, NOPS };
+
+typedef struct {
+    Py_buffer v[NOPS];
+    int held;
+    Py_ssize_t s;
+    double count;
+    int quantise, mode;
+} Plan;
+
+static const char *PLAN = "bullet_scene._native.jr3.Plan";
+
+static void plan_free(PyObject *capsule)
+{
+    Plan *p = PyCapsule_GetPointer(capsule, PLAN);
+    if (!p) return;
+    for (int k = 0; k < p->held; k++) PyBuffer_Release(&p->v[k]);
+    PyMem_Free(p);
+}
+
+/* jr3_plan(x, Ad, drive, Lq, w, count, quantise, mode) -> plan (the checks of jr3_step) */
+static PyObject *jr3_plan(PyObject *self, PyObject *args)
+{
+    PyObject *o[NOPS];
+    double count;
+    int quantise, mode;
+    (void)self;
+    if (!PyArg_ParseTuple(args, "OOOOOdpi", &o[P_X], &o[P_AD], &o[P_DR], &o[P_LQ], &o[P_W],
+                          &count, &quantise, &mode))
+        return NULL;
+    if (check_mode(mode) < 0) return NULL;
+    Py_buffer xv;
+    if (PyObject_GetBuffer(o[P_X], &xv, PyBUF_STRIDES) < 0) return NULL;
+    Py_ssize_t s = xv.ndim == 2 && xv.shape[0] == 2 ? xv.shape[1] : 0;
+    PyBuffer_Release(&xv);
+    if (s < 1 || s > MAX_STAGES) {
+        PyErr_Format(PyExc_ValueError, "x must be (2, s) with 1 <= s <= %d", MAX_STAGES);
+        return NULL;
+    }
+    Plan *p = PyMem_Calloc(1, sizeof(Plan));
+    if (!p) return PyErr_NoMemory();
+    p->s = s; p->count = count; p->quantise = quantise; p->mode = mode;
+    const Py_ssize_t rows[NOPS] = {2, s, s, s, 2}, cols[NOPS] = {s, s, 0, s, s};
+    const int writable[NOPS] = {1, 0, 0, 0, 0};
+    const char *names[NOPS] = {"x", "Ad", "drive", "Lq", "w"};
+    for (; p->held < NOPS; p->held++)
+        if (f64_buffer(o[p->held], &p->v[p->held], rows[p->held], cols[p->held],
+                       writable[p->held], names[p->held]) < 0)
+            break;
+    PyObject *cap = p->held == NOPS ? PyCapsule_New(p, PLAN, plan_free) : NULL;
+    if (!cap) {
+        for (int k = 0; k < p->held; k++) PyBuffer_Release(&p->v[k]);
+        PyMem_Free(p);
+    }
+    return cap;
+}
+
+/* jr3_run(plan, fx, fy, y): jr3_step with the plan's operands (w drawn into beforehand) */
+static PyObject *jr3_run(PyObject *self, PyObject *const *a, Py_ssize_t na)
+{
+    (void)self;
+    if (na != 4) {
+        PyErr_SetString(PyExc_TypeError, "jr3_run(plan, fx, fy, y) takes 4 arguments");
+        return NULL;
+    }
+    Plan *p = PyCapsule_GetPointer(a[0], PLAN);
+    if (!p) return NULL;
+    double fx = PyFloat_AsDouble(a[1]), fy = PyFloat_AsDouble(a[2]);
+    if (PyErr_Occurred()) return NULL;
+    Py_buffer yv;
+    if (f64_buffer(a[3], &yv, 2, 0, 1, "y") < 0) return NULL;
+    step_core(p->v[P_X].buf, p->v[P_AD].buf, p->v[P_DR].buf, p->v[P_LQ].buf, p->v[P_W].buf,
+              p->s, fx, fy, p->count, p->quantise, p->mode, yv.buf);
+    PyBuffer_Release(&yv);
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
+    {"jr3_plan", jr3_plan, METH_VARARGS,
+     "jr3_plan(x, Ad, drive, Lq, w, count, quantise, mode) -> plan: jr3_step's operands but "
+     "the force and the reading, checked once and held."},
+    {"jr3_run", (PyCFunction)(void (*)(void))jr3_run, METH_FASTCALL,
+     "jr3_run(plan, fx, fy, y): jr3_step with a plan's operands (bit-identical)."},
     {"jr3_step", jr3_step, METH_VARARGS,
      "jr3_step(x, Ad, drive, Lq, w, fx, fy, count, quantise, mode, y): Jr3Sensor.step after "
      "the noise draw w, x updated in place, the reading written to y (bit-identical to numpy's "

@@ -239,16 +239,21 @@ static int setpoint_row(PyObject *setpoints, Py_ssize_t key, double *out)
     return 1;
 }
 
-static int set_attr(PyObject *o, const char *name, PyObject *v)
+/* the controller's attributes read and written, their names interned once (PyInit_setpoint) */
+enum { A_NATIVE_PLAN, A_NATIVE, A_CONFIG, A_I, A_K, A_SETPOINTS, A_ZI, A_REF_ROWS, A_GRAVITY, NATTR };
+static const char *ATTR_NAMES[NATTR] = {"_native_plan", "native", "_config", "_i", "_k", "_setpoints", "_zi", "_ref_rows", "_gravity"};
+static PyObject *ATTR[NATTR];
+
+static int set_attr(PyObject *o, int name, PyObject *v)
 {
     if (!v) return -1;
-    int rc = PyObject_SetAttrString(o, name, v);
+    int rc = PyObject_SetAttr(o, ATTR[name], v);
     Py_DECREF(v);
     return rc;
 }
 
 /* getattr(o, name) as a new reference */
-#define GET(var, name) do { (var) = PyObject_GetAttrString(ctrl, (name)); if (!(var)) goto fail; } while (0)
+#define GET(var, name) do { (var) = PyObject_GetAttr(ctrl, ATTR[name]); if (!(var)) goto fail; } while (0)
 
 static PyObject *arm_setpoint(PyObject *self, PyObject *args)
 {
@@ -258,23 +263,23 @@ static PyObject *arm_setpoint(PyObject *self, PyObject *args)
     PyObject *res = Py_False;
     (void)self;
     if (!PyArg_ParseTuple(args, "OOO", &ctrl, &xyz, &z)) return NULL;
-    GET(plan_o, "_native_plan");
+    GET(plan_o, A_NATIVE_PLAN);
     if (plan_o == Py_None) goto done;
     const Plan *p = PyCapsule_GetPointer(plan_o, PLAN);
     if (!p) goto fail;
-    GET(native, "native");
-    GET(config, "_config");
+    GET(native, A_NATIVE);
+    GET(config, A_CONFIG);
     if (native == Py_None || config != p->config) goto done; /* Python form, or not reset */
-    GET(i_o, "_i");
+    GET(i_o, A_I);
     Py_ssize_t n = p->n, i = PyLong_AsSsize_t(i_o);
     if (i == -1 && PyErr_Occurred()) goto fail;
     if (i < n) goto done; /* the Python path raises */
     double sp[3];
     if (!read_point(xyz, z, sp)) goto done;
-    GET(k_o, "_k");
+    GET(k_o, A_K);
     Py_ssize_t k = PyLong_AsSsize_t(k_o);
     if (k == -1 && PyErr_Occurred()) goto fail;
-    GET(sps, "_setpoints");
+    GET(sps, A_SETPOINTS);
     if (!PyDict_CheckExact(sps)) goto done;
     double prev[NJ], q[NJ], t[3];
     int rc = setpoint_row(sps, k - 1, prev);
@@ -306,7 +311,7 @@ static PyObject *arm_setpoint(PyObject *self, PyObject *args)
         rc = setpoint_row(sps, key, rows[r]);
         if (rc <= 0) { if (rc < 0) goto fail; goto done; } /* the KeyError */
     }
-    GET(zi_o, "_zi");
+    GET(zi_o, A_ZI);
     if (read6(zi_o, zs, "zi")) goto fail;
     Py_buffer view;
     if (!refs_view(p->refs, n, &view)) goto done; /* held elsewhere, resized: Python's turn */
@@ -315,11 +320,11 @@ static PyObject *arm_setpoint(PyObject *self, PyObject *args)
     rc = key && row ? PyDict_SetItem(sps, key, row) : -1;
     Py_XDECREF(key);
     Py_XDECREF(row);
-    if (rc == 0) rc = set_attr(ctrl, "_k", PyLong_FromSsize_t(k + 1));
+    if (rc == 0) rc = set_attr(ctrl, A_K, PyLong_FromSsize_t(k + 1));
     if (rc == 0) shape_into((const double (*)[NJ])rows, t0, n, zs, p->b0, p->a1, view.buf);
     PyBuffer_Release(&view);
-    if (rc < 0 || PyObject_SetAttrString(ctrl, "_ref_rows", p->refs) < 0
-        || set_attr(ctrl, "_zi", list6(zs)) < 0)
+    if (rc < 0 || PyObject_SetAttr(ctrl, ATTR[A_REF_ROWS], p->refs) < 0
+        || set_attr(ctrl, A_ZI, list6(zs)) < 0)
         goto fail;
     /* drop the set-points -1 < i < k - 2 - delay // n (in rounds of NKEEP: a handful) */
     Py_ssize_t cut = k - 2 - floordiv(p->delay, n), old[NKEEP], nold;
@@ -371,10 +376,10 @@ static PyObject *arm_setpoint(PyObject *self, PyObject *args)
         }
         Py_DECREF(gf);
         if (!grav) goto fail;
-        rc = PyObject_SetAttrString(ctrl, "_gravity", grav);
+        rc = PyObject_SetAttr(ctrl, ATTR[A_GRAVITY], grav);
         if (rc < 0) goto fail;
     }
-    if (set_attr(ctrl, "_i", PyLong_FromLong(0)) < 0) goto fail;
+    if (set_attr(ctrl, A_I, PyLong_FromLong(0)) < 0) goto fail;
     res = Py_True;
 done:
     Py_INCREF(res);
@@ -413,4 +418,9 @@ static struct PyModuleDef module = {
     methods,
 };
 
-PyMODINIT_FUNC PyInit_setpoint(void) { return PyModule_Create(&module); }
+PyMODINIT_FUNC PyInit_setpoint(void)
+{
+    for (int a = 0; a < NATTR; a++)
+        if (!(ATTR[a] = PyUnicode_InternFromString(ATTR_NAMES[a]))) return NULL;
+    return PyModule_Create(&module);
+}
