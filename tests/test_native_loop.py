@@ -255,3 +255,25 @@ def test_a_plan_runs_the_loop_of_its_tuples():
     assert run_plan(free, 2, lambda: calls.append(1), 0, None, None, None, True, None,
                     []) == (None, None)
     assert calls == [1, 1]
+
+
+def test_the_friction_calls_numpys_tanh_loop_as_numpys_call_does():
+    """The compiled friction's tanh: numpy's own float64 loop called directly (where its probe
+    found it equal to calling np.tanh) gives the torques of np.tanh called as a function (a
+    stand-in that is not a ufunc), bit for bit, over joint speeds from rest to saturation,
+    signed zeros included."""
+    from bullet_scene._native.servo import servo_torques
+
+    def tanh_call(a, out):  # not a numpy.ufunc: the compiled friction calls it
+        return np.tanh(a, out)
+
+    rng = np.random.default_rng(5)
+    consts = ([6.0, 7.0, 5.0, 8.0, 9.0, 10.0], [0.01] * 6, [0.3] * 6, [0.2] * 6, 1.0)
+    for k in range(300):
+        qd = rng.normal(size=6) * 10.0 ** rng.integers(-6, 1) if k % 30 else np.array(
+            [0.0, -0.0, 1e-300, -1e-300, 3.0, -3.0])
+        st = [(0.0, float(v), (0.0,) * 6, 0.0) for v in qd]
+        got = [servo_torques(st, [0.0] * 6, [1.0] * 6, 1.0, 0.0, [0.0] * 6, [0.0] * 6,
+                             [1e9] * 6, 0.001, consts + (fn, np.zeros(6)))
+               for fn in (np.tanh, tanh_call)]
+        assert repr(got[0]) == repr(got[1]), k

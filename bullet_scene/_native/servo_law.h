@@ -99,6 +99,87 @@ static void torque_law(const double *q, const double *qd, const double *ref, con
     }
 }
 
+/* numpy's own float64 loop of a one-input, one-output ufunc: the function numpy's call of the
+ * ufunc on a float64 array runs (numpy wraps a ufunc's legacy loops, functions[k], and calls
+ * them with the array's pointer, length and stride), found through the head of numpy's public
+ * PyUFuncObject (numpy/ufuncobject.h). Used only once a probe has found it to give numpy's
+ * call's bits (cached per ufunc); else the ufunc is called. */
+typedef void (*UFuncLoop)(char **args, const Py_ssize_t *dims, const Py_ssize_t *steps,
+                          void *data);
+typedef struct {
+    PyObject_HEAD
+    int nin, nout, nargs, identity;
+    UFuncLoop *functions;
+    void *const *data;
+    int ntypes, reserved1;
+    const char *name, *types;
+} UFuncHead;
+
+#define NPY_DOUBLE_NUM 12 /* numpy's type number of float64 */
+
+static PyObject *loop_ufunc; /* the ufunc the cache is for (owned) */
+static UFuncLoop loop_fn;    /* NULL: call the ufunc */
+static void *loop_data;
+
+/* fn(buf) in place over n float64 at p, as numpy's call fn(buf, buf) does it */
+static inline void ufunc_loop_inplace(double *p, Py_ssize_t n)
+{
+    char *args[2] = {(char *)p, (char *)p};
+    const Py_ssize_t steps[2] = {sizeof(double), sizeof(double)};
+    loop_fn(args, &n, steps, loop_data);
+}
+
+/* the cache for ufunc fn over the float64 array buf (at p, n items): the loop if the probe
+ * finds it equal to calling fn(buf, buf) bit for bit; 0, or -1 with an exception set */
+static int ufunc_loop_resolve(PyObject *fn, PyObject *buf, double *p, Py_ssize_t n)
+{
+    if (fn == loop_ufunc) return 0;
+    Py_XSETREF(loop_ufunc, Py_NewRef(fn));
+    loop_fn = NULL;
+    if (strcmp(Py_TYPE(fn)->tp_name, "numpy.ufunc") != 0) return 0;
+    const UFuncHead *u = (const UFuncHead *)fn;
+    UFuncLoop cand = NULL;
+    void *cand_data = NULL;
+    if (u->nin != 1 || u->nout != 1 || !u->types || !u->functions) return 0;
+    for (int k = 0; k < u->ntypes; k++)
+        if (u->types[2 * k] == NPY_DOUBLE_NUM && u->types[2 * k + 1] == NPY_DOUBLE_NUM) {
+            cand = u->functions[k];
+            cand_data = u->data ? u->data[k] : NULL;
+            break;
+        }
+    if (!cand) return 0;
+    /* the probe: signed zeros, subnormals, infinities, NaN and 600 spread values, each through
+     * both, in the same memory */
+    const double fixed[12] = {0.0, -0.0, 5e-324, -5e-324, 1e-310, -1e-8, INFINITY, -INFINITY,
+                              NAN, 0.5, -19.0, 710.0};
+    double saved[NJ], mine[NJ];
+    memcpy(saved, p, sizeof(double) * (size_t)n);
+    unsigned long long r = 88172645463325252ULL;
+    int same = 1;
+    for (int round = 0; same && round < 102; round++) {
+        double v[NJ];
+        for (Py_ssize_t j = 0; j < n; j++) {
+            if (round < 2) { v[j] = fixed[(round * n + j) % 12]; continue; }
+            r ^= r << 13; r ^= r >> 7; r ^= r << 17; /* xorshift64 */
+            v[j] = ((double)(r >> 11) / 9007199254740992.0 - 0.5) * ldexp(1.0, (int)(r % 12) - 6);
+        }
+        memcpy(p, v, sizeof v);
+        PyObject *args[2] = {buf, buf};
+        PyObject *res = PyObject_Vectorcall(fn, args, 2, NULL);
+        if (!res) return -1;
+        Py_DECREF(res);
+        memcpy(mine, p, sizeof mine);
+        memcpy(p, v, sizeof v);
+        loop_fn = cand; loop_data = cand_data;
+        ufunc_loop_inplace(p, n);
+        loop_fn = NULL;
+        same = memcmp(mine, p, sizeof mine) == 0;
+    }
+    memcpy(p, saved, sizeof(double) * (size_t)n);
+    if (same) { loop_fn = cand; loop_data = cand_data; }
+    return 0;
+}
+
 /* the friction's constants, parsed once: (G, B, Tc_pos, Tc_neg, w_s, tanh, buf) */
 typedef struct {
     double g[NJ], b[NJ], tp[NJ], tn[NJ], ws;
@@ -130,6 +211,11 @@ static int friction_open(PyObject *fric, Friction *f)
         PyErr_SetString(PyExc_TypeError, "buf must be a float64 array of 6");
         return -1;
     }
+    if (ufunc_loop_resolve(f->tanh, f->buf, (double *)f->view.buf, NJ) < 0) {
+        PyBuffer_Release(&f->view);
+        f->have_view = 0;
+        return -1;
+    }
     return 0;
 }
 
@@ -148,10 +234,14 @@ static int friction_add(Friction *f, const double *qd, double *tau)
         w[j] = f->g[j] * qd[j];
         th[j] = w[j] / f->ws;
     }
-    PyObject *args[2] = {f->buf, f->buf};
-    PyObject *res = PyObject_Vectorcall(f->tanh, args, 2, NULL); /* in place */
-    if (!res) return -1;
-    Py_DECREF(res);
+    if (loop_fn && f->tanh == loop_ufunc) {
+        ufunc_loop_inplace(th, NJ); /* numpy's own loop, as its call runs it */
+    } else {
+        PyObject *args[2] = {f->buf, f->buf};
+        PyObject *res = PyObject_Vectorcall(f->tanh, args, 2, NULL); /* in place */
+        if (!res) return -1;
+        Py_DECREF(res);
+    }
     for (int j = 0; j < NJ; j++) {
         double tc = (w[j] >= 0.0 ? f->tp[j] : f->tn[j]) * th[j];
         tau[j] += -f->g[j] * (f->b[j] * w[j] + tc);
