@@ -274,6 +274,6 @@ def test_the_friction_calls_numpys_tanh_loop_as_numpys_call_does():
             [0.0, -0.0, 1e-300, -1e-300, 3.0, -3.0])
         st = [(0.0, float(v), (0.0,) * 6, 0.0) for v in qd]
         got = [servo_torques(st, [0.0] * 6, [1.0] * 6, 1.0, 0.0, [0.0] * 6, [0.0] * 6,
-                             [1e9] * 6, 0.001, consts + (fn, np.zeros(6)))
+                             [1e9] * 6, 0.001, (*consts, fn, np.zeros(6)))
                for fn in (np.tanh, tanh_call)]
         assert repr(got[0]) == repr(got[1]), k
