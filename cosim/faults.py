@@ -42,7 +42,9 @@ class _Ends(Protocol):
 
 class FaultGuard:
     """``with guard:`` around world or FMU calls: a fault ends the run (``ends.end``) instead of
-    propagating; check ``ends`` afterwards. Reusable, and cheap enough to wrap every sample.
+    propagating; check ``ends`` afterwards. Reusable, and cheap enough to wrap every sample;
+    ``try: ... except guard.faults as exc: guard.record(exc)`` is the same catch without the
+    two method calls of ``with``.
 
     Parameters
     ----------
@@ -66,6 +68,11 @@ class FaultGuard:
     def __exit__(self, et: type[BaseException] | None, ev: BaseException | None,
                  tb: TracebackType | None) -> bool:
         if ev is not None and isinstance(ev, self.faults):
-            self.ends.end(self.describe(ev), FAULT)
+            self.record(ev)
             return True
         return False
+
+    def record(self, exc: BaseException) -> None:
+        """End the run with the reason of ``exc``, one of :attr:`faults` (what ``with guard:``
+        does when it catches one; for a hot loop's ``except guard.faults as exc:``)."""
+        self.ends.end(self.describe(exc), FAULT)

@@ -1,9 +1,15 @@
 """The controller FMU as a co-simulation slave, stepped through fmpy.
 
 Call order (written into the interface, as in libcosim): ``start(t0)`` → per sample
-``set_inputs`` → ``outputs`` → ``do_step(t, h)`` → ``terminate()``; ``start`` again re-initialises
-the same instance (``reset``) at a new start time. Input and output buffers are ctypes arrays
-built once, so a sample costs three FMI calls.
+``set_inputs`` → ``outputs`` (or the two as one ``exchange``) → ``do_step(t, h)`` →
+``terminate()``; ``start`` again re-initialises the same instance (``reset``) at a new start time.
+Input and output buffers are ctypes arrays built once, so a sample costs three FMI calls.
+
+The per-sample calls go through the FMU's own function pointers in C where that is built
+(:mod:`cosim._native.fmi_calls`: the same calls with the same arguments and fmpy's status check,
+without fmpy's Python wrapper around each), else through fmpy. fmpy's path runs whenever an
+``fmiCallLogger`` is set on the fmpy instance (it must see the calls) and for a subclass that
+overrides ``set_inputs``, ``outputs`` or ``do_step``.
 
 What the FMU is (model identifier, FMI version, preview inputs, outputs, its T, f_d and Kt) is
 read from its modelDescription into a frozen :class:`FmuInfo` (``slave.info``);
@@ -23,11 +29,17 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import fmpy
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from controllers.errors import CosimError
 from cosim.atomic import pid_alive
+
+try:
+    from cosim._native.fmi_calls import FmiCalls
+except ImportError:  # not built (no C compiler at install): fmpy's path
+    FmiCalls = None
 
 if TYPE_CHECKING:
     from cosim.config import RunConfig
@@ -42,6 +54,11 @@ T_RTOL = 1e-9
 #: the extracted FMU of a slave: ``<tmp>/cosim-fmu-<pid>-<random>``
 EXTRACT_PREFIX = "cosim-fmu-"
 _EXTRACTED = re.compile(re.escape(EXTRACT_PREFIX) + r"(\d+)-")
+#: the per-sample FMI functions (set, get, doStep) by FMI version, as fmpy names them
+_SAMPLE_CALLS = {2: ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep"),
+                 3: ("fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep")}
+#: the methods a subclass may override to see the calls (then fmpy's path runs)
+_HOOKS = ("set_inputs", "outputs", "do_step")
 
 
 def sweep_orphaned_extractions(tmp: str | None = None) -> list[Path]:
@@ -247,6 +264,24 @@ class ControllerSlave:
             self._term = ctypes.c_bool(False)
             self._early = ctypes.c_bool(False)
             self._last = ctypes.c_double(0.0)
+        self._native = self._compiled_calls()
+
+    def _compiled_calls(self) -> Any:
+        """The compiled per-sample calls on this instance's buffers, or None for fmpy's path.
+
+        None without the module, or for a subclass that overrides one of :data:`_HOOKS`. The
+        functions are the FMU library's symbols fmpy loaded and calls (``fmu.dll``).
+        """
+        cls = type(self)
+        if FmiCalls is None or any(getattr(cls, m) is not getattr(ControllerSlave, m)
+                                   for m in _HOOKS):
+            return None
+        names = _SAMPLE_CALLS[self.fmi_version]
+        fns = [ctypes.cast(getattr(self._fmu.dll, n), ctypes.c_void_p).value for n in names]
+        outs = self.info.outputs
+        slots = tuple(outs.index(n) if n in outs else -1 for n in OUTPUTS)
+        return FmiCalls(self.fmi_version, *fns, self._comp, self._in_vr, self._n_in_vr, self._in,
+                        self._n_in, self._out_vr, slots, self._out, FMICallException, names)
 
     def _input_refs(self, variables: dict) -> tuple[ctypes.Array, int]:
         vrs = [variables["f_n"].valueReference]
@@ -297,9 +332,21 @@ class ControllerSlave:
         got = dict(zip(self.info.outputs, self._out, strict=False))
         return got["v_n"], got.get("e", math.nan), got.get("u", math.nan)
 
+    def exchange(self, f_n: float, preview: list[float] | tuple[float, ...] | None = None
+                 ) -> tuple[float, float, float]:
+        """:meth:`set_inputs` then :meth:`outputs`: ``(v_n, e, u)`` for these inputs."""
+        native = self._native
+        if native is not None and self._fmu.fmiCallLogger is None:
+            return native.exchange(f_n, preview)
+        self.set_inputs(f_n, preview)
+        return self.outputs()
+
     def do_step(self, t: float, h: float) -> None:
         """Commit the sample(s) from ``t`` to ``t + h``."""
-        if self.fmi_version == 2:
+        native = self._native
+        if native is not None and self._fmu.fmiCallLogger is None:
+            native.step(t, h)
+        elif self.fmi_version == 2:
             self._step(self._comp, t, h, 1)
         else:
             self._step(self._comp, t, h, 1, ctypes.byref(self._evt), ctypes.byref(self._term),
@@ -307,6 +354,7 @@ class ControllerSlave:
 
     def terminate(self) -> None:
         """Terminate and free the instance, and delete the extracted files."""
+        self._native = None  # its function pointers die with the library
         try:
             if self._started:
                 self._fmu.terminate()

@@ -31,7 +31,7 @@ from cosim.normal_estimator import NormalEstimator
 from cosim.observers import EdgeQueries, MetricsObserver, Observer, TableObserver, TruthProbe
 from cosim.phases import APPROACH, STOPPED
 from cosim.preview_estimator import PreviewEstimator
-from cosim.robot_side import Reading, RobotSide
+from cosim.robot_side import RobotSide
 from cosim.study_lookahead import preview_estimator_for
 from cosim.world import GroundTruth, World
 
@@ -93,42 +93,46 @@ def run_loop(config: RunConfig, world: World, slave: ControllerSlave,
 
 def _drive(robot: RobotSide, slave: ControllerSlave, probe: TruthProbe,
            observers: list[Observer]) -> None:
-    """The sample loop: robot side and FMU in turn until the run ends."""
+    """The sample loop: robot side and FMU in turn until the run ends.
+
+    The FMU's calls are guarded by ``try``/``except fmu_faults.faults`` (the guard records the
+    end reason) rather than ``with fmu_faults:``: the same catch, without two method calls per
+    guarded block in the hot loop.
+    """
     T = robot.T
     fmu_faults = FaultGuard(robot.phases, FMU_FAULTS, fmu_fault)
+    exchange, do_step = slave.exchange, slave.do_step
     sends_preview = slave.Np > 0
     phases = robot.phases
     robot.reset()
     while True:
         reading = robot.sense()
-        if reading.phase == APPROACH:
-            v_n, e, u = robot.stand_in_outputs()
-        else:
+        controlled = reading.phase != APPROACH
+        if controlled:
             v_n = e = u = _NAN
-            with fmu_faults:
+            try:
                 if reading.start_controller:
                     slave.start(reading.t)
-                slave.set_inputs(reading.f_n, reading.preview if sends_preview else None)
-                v_n, e, u = slave.outputs()
+                v_n, e, u = exchange(reading.f_n, reading.preview if sends_preview else None)
+            except fmu_faults.faults as exc:
+                fmu_faults.record(exc)
+        else:
+            v_n, e, u = robot.stand_in_outputs()
         robot.command(v_n)
         sample = robot.sample(e, u)
         probe.fill(sample, phases.k, robot.tcp, robot.n_hat)  # the truth before the world moves on
         if not phases.end_reason:
-            _commit(robot, slave, fmu_faults, reading, T)
+            # commit: the FMU's doStep(t_k, T), then the robot side advances the world
+            if controlled:
+                try:
+                    do_step(reading.t, T)
+                except fmu_faults.faults as exc:
+                    fmu_faults.record(exc)
+            if not phases.end_reason:
+                robot.advance()
             if phases.end_reason:  # a fault while committing: this sample is the last
                 sample.phase = STOPPED
         for obs in observers:
             obs.observe(sample, phases)
         if phases.end_reason:  # (robot.ended, without the property's cost in the hot loop)
             return
-
-
-def _commit(robot: RobotSide, slave: ControllerSlave, fmu_faults: FaultGuard, reading: Reading,
-            T: float) -> None:
-    """The FMU commits its sample (doStep(t_k, T)) and the robot side advances the world."""
-    if reading.phase != APPROACH:
-        with fmu_faults:
-            slave.do_step(reading.t, T)
-        if robot.phases.end_reason:
-            return
-    robot.advance()

@@ -24,6 +24,7 @@ EXT_MODULES: tuple[str, ...] = (
     "cosim._native.rows",
     "bullet_scene._native.jr3",
     "bullet_scene._native.rays",
+    "cosim._native.fmi_calls",
 )
 
 _warned = False

@@ -33,7 +33,7 @@ __all__ = ["breakdown"]
 _WORLD = {"measured_force": "force_sensing", "true_force": "force_sensing",
           "tcp_xy": "force_sensing", "preview": "preview_sensing",
           "set_setpoint": "inverse_kinematics"}
-_FMU = dict.fromkeys(("set_inputs", "outputs", "do_step", "start"), "fmu")
+_FMU = dict.fromkeys(("exchange", "set_inputs", "outputs", "do_step", "start"), "fmu")
 #: the scene's parts (its ``wrap_part`` hook) and their timed methods: only the sub-step
 #: runner (a timed controller or contact would run the Python loop, not the compiled one)
 _SCENE_PARTS = {"substeps": {"run": "substeps"}}
