@@ -35,7 +35,8 @@ _ROOT = Path(__file__).resolve().parent.parent.parent
 
 
 def fmu_vs_python(samples: int) -> dict[str, float]:
-    """µs per sample of the FMU (set inputs, read v_n, doStep) and of the numpy controller."""
+    """µs per sample of the FMU (set inputs and read v_n: ``exchange``; doStep) and of the numpy
+    controller."""
     from controllers.presets import design_pair
     from cosim.fmu_slave import ControllerSlave
     from fmus.export import cached_fmu
@@ -48,11 +49,10 @@ def fmu_vs_python(samples: int) -> dict[str, float]:
     prev = (0.2 * rng.standard_normal((samples, design.Np))).tolist()
     with ControllerSlave(cached_fmu(design, 2)) as slave:
         slave.start(0.0)
-        set_inputs, outputs, do_step = slave.set_inputs, slave.outputs, slave.do_step
+        exchange, do_step = slave.exchange, slave.do_step  # the master's calls
         t0 = time.perf_counter()
         for k in range(samples):
-            set_inputs(f_n[k], prev[k])
-            outputs()
+            exchange(f_n[k], prev[k])
             do_step(k * T, T)
         fmu = time.perf_counter() - t0
     ref = PreviewReference(design)
@@ -104,8 +104,7 @@ def master_vs_libcosim_controller(samples: int) -> dict[str, float]:
         slave.start(0.0)
         t0 = time.perf_counter()
         for k in range(samples):
-            slave.set_inputs(f[k], prev)
-            slave.outputs()
+            slave.exchange(f[k], prev)
             slave.do_step(k * T, T)
         calls = (time.perf_counter() - t0) / samples * 1e6
     lib = _best_child(f"libcosim_child({path!r}, {T!r}, {samples!r}, 'native')") * 1e6

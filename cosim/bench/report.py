@@ -55,7 +55,7 @@ def _run_rows(res: dict[str, Any], row: Row, lines: list[str]) -> None:
 
 
 def _fmu_rows(res: dict[str, Any], row: Row) -> None:
-    row("FMU via fmpy, us/sample", res["fmu_us_per_sample"], "us", key="fmu_us_per_sample")
+    row("FMU calls, us/sample", res["fmu_us_per_sample"], "us", key="fmu_us_per_sample")
     row("Python (numpy) controller, us/sample", res["python_controller_us_per_sample"], "us")
     row("master without physics or sensing, us/sample", res["master_us_per_sample"], "us")
     row("  the same with preview estimation, us/sample",
