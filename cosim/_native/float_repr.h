@@ -13,9 +13,9 @@
  *   largest power u = 10^p with a multiple of u in the interval gives the shortest digits;
  *   among its multiples in the interval the one nearest x 10^k is dtoa's.
  *
- * fast_float_repr returns 0 (the caller then asks CPython) for what it does not handle: zero,
- * subnormals, inf, nan, |x| outside [1e-15, 1e16), and an exact tie between two nearest
- * candidates. tests/test_native_rows.py pins it to repr() on millions of doubles.
+ * Zero, inf and nan are written as CPython spells them ("0.0", "-0.0", "inf", "-inf", "nan").
+ * fast_float_repr returns 0 (the caller then asks CPython) for what it does not handle:
+ * subnormals, |x| outside [1e-15, 1e16), and an exact tie between two nearest candidates. tests/test_native_rows.py pins it to repr() on millions of doubles.
  */
 #ifndef COSIM_FLOAT_REPR_H
 #define COSIM_FLOAT_REPR_H
@@ -32,6 +32,14 @@ static const uint64_t FR_POW10[20] = {
     100000000ULL, 1000000000ULL, 10000000000ULL, 100000000000ULL, 1000000000000ULL,
     10000000000000ULL, 100000000000000ULL, 1000000000000000ULL, 10000000000000000ULL,
     100000000000000000ULL, 1000000000000000000ULL, 10000000000000000000ULL,
+};
+
+/* 10^i as doubles, i = -20..20 (index i + 20) */
+static const double FR_POW10_D[41] = {
+    1e-20, 1e-19, 1e-18, 1e-17, 1e-16, 1e-15, 1e-14, 1e-13, 1e-12, 1e-11, 1e-10,
+    1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1e0, 1e1,
+    1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12,
+    1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20,
 };
 
 /* bound = A / 2^s as (q, r): q = floor, r = the remainder's numerator (0 <= r < 2^s) */
@@ -52,20 +60,34 @@ static int fr_split(fr_u128 a, int s, fr_frac *out)
 /* 5^k, k = 0..31 (filled on first use) */
 static fr_u128 FR_POW5[32];
 
-/* whether a multiple of u lies in the interval [lo, hi] (open when !closed); its range */
-static int fr_multiples(const fr_frac *lo, const fr_frac *hi, uint64_t u, int closed,
-                        uint64_t *c_lo, uint64_t *c_hi)
+/* The multiples of 10^p in the interval [lo, hi] (open when !closed), p = 0, 1, 2, ...: f and g
+ * are floor(bound / 10^p), and a bound is itself a multiple when its fraction is zero and the p
+ * digits dropped were all zeros. A step to p + 1 divides by the constant 10 (a multiply, where
+ * a division by a variable 10^p is a slow instruction). */
+typedef struct {
+    uint64_t f, g;
+    int lo_exact, hi_exact;
+} fr_scan;
+
+/* whether a multiple of 10^p lies in the interval; its range of multipliers */
+static int fr_range(const fr_scan *sc, int closed, uint64_t *c_lo, uint64_t *c_hi)
 {
-    uint64_t f = lo->q / u, g = hi->q / u;
-    int lo_exact = lo->r == 0 && lo->q - f * u == 0;
-    int hi_exact = hi->r == 0 && hi->q - g * u == 0;
-    *c_lo = lo_exact && closed ? f : f + 1;
-    if (hi_exact && !closed) {
+    uint64_t g = sc->g;
+    *c_lo = sc->lo_exact && closed ? sc->f : sc->f + 1;
+    if (sc->hi_exact && !closed) {
         if (g == 0) return 0;
         g -= 1;
     }
     *c_hi = g;
     return *c_lo <= *c_hi;
+}
+
+static void fr_next(fr_scan *sc)
+{
+    sc->lo_exact = sc->lo_exact && sc->f % 10 == 0;
+    sc->f /= 10;
+    sc->hi_exact = sc->hi_exact && sc->g % 10 == 0;
+    sc->g /= 10;
 }
 
 /* the shortest digits of positive normal x as an integer c and a power: x ~ c 10^exp10;
@@ -85,7 +107,12 @@ static int fr_shortest(double x, uint64_t *c_out, int *exp10_out)
     int e = be - 1075;
     int closed = (m & 1) == 0; /* round-half-even reads a boundary back as x */
     uint64_t nx = 4 * m, nl = 4 * m - ((m == (1ULL << 52) && be > 1) ? 1 : 2), nh = 4 * m + 2;
-    int k = 16 - (int)floor(log10(x));
+    /* floor(log10 x) is d or d + 1, d = floor((be - 1023) log10 2) (1233 / 4096 just above
+     * log10 2: exact for these exponents); the power of ten picks one, and where its double
+     * is a rounding off the loop below moves k by one */
+    int d = ((be - 1023) * 1233) >> 12;
+    if (x >= FR_POW10_D[d + 1 + 20]) d++;
+    int k = 16 - d;
     fr_frac fx, fl, fh;
     for (int tries = 0;; tries++) {
         if (tries == 3 || k < 1 || k > 31) return 0;
@@ -101,9 +128,14 @@ static int fr_shortest(double x, uint64_t *c_out, int *exp10_out)
     }
     /* the largest p with a multiple of 10^p in the interval (if 10^p has one, 10^(p-1) has) */
     uint64_t c_lo, c_hi, lo_p, hi_p;
-    if (!fr_multiples(&fl, &fh, 1, closed, &c_lo, &c_hi)) return 0;
+    fr_scan sc = {fl.q, fh.q, fl.r == 0, fh.r == 0};
+    if (!fr_range(&sc, closed, &c_lo, &c_hi)) return 0;
     int p = 0;
-    while (p < 17 && fr_multiples(&fl, &fh, FR_POW10[p + 1], closed, &lo_p, &hi_p)) {
+    while (p < 17) {
+        fr_scan up = sc;
+        fr_next(&up);
+        if (!fr_range(&up, closed, &lo_p, &hi_p)) break;
+        sc = up;
         p++;
         c_lo = lo_p;
         c_hi = hi_p;
@@ -140,6 +172,15 @@ static int fast_float_repr(double x, char *buf)
     int neg = signbit(x) != 0;
     uint64_t c;
     int q10;
+    const char *word = NULL; /* CPython's spellings; a nan has no sign in its repr */
+    if (x == 0.0) word = neg ? "-0.0" : "0.0";
+    else if (isnan(x)) word = "nan";
+    else if (isinf(x)) word = neg ? "-inf" : "inf";
+    if (word) {
+        size_t len = strlen(word);
+        memcpy(buf, word, len + 1);
+        return (int)len;
+    }
     if (!fr_shortest(neg ? -x : x, &c, &q10)) return 0;
     char dig[24];
     int n = 0;

@@ -159,7 +159,7 @@ static PyMethodDef methods[] = {
      "float_repr(x) -> str: repr(float(x)) as format_row writes it."},
     {"fast_float_repr", py_fast_float_repr, METH_O,
      "fast_float_repr(x) -> str | None: repr(float(x)) by the exact-integer form, or None "
-     "where it leaves x to CPython's (zero, inf, nan, |x| outside [1e-15, 1e16), ties)."},
+     "where it leaves x to CPython's (subnormals, |x| outside [1e-15, 1e16), ties)."},
     {"format_row", format_row, METH_VARARGS,
      "format_row(values, preview, floating) -> str: the cells joined by ',', floats (and "
      "instances of floating) as repr(float(v)), the rest as str(v)."},
