@@ -69,7 +69,8 @@ def _repr_cases(rng, n):
             lo, hi = np.nextafter(lo, 0.0), np.nextafter(hi, math.inf)
             out += [lo, hi]
         out.append(base)
-    out += [0.0, -0.0, math.inf, -math.inf, math.nan, 5e-324, 2.2250738585072014e-308]
+    out += [0.0, -0.0, math.inf, -math.inf, math.nan, math.copysign(math.nan, -1.0), 5e-324,
+            2.2250738585072014e-308]
     return [float(v) * sign for v in out for sign in (1.0, -1.0)]
 
 
@@ -89,6 +90,8 @@ def test_the_fast_float_repr_equals_repr():
     mags = 10.0 ** rng.uniform(-15.0, 13.0, 20_000)
     assert sum(fast_float_repr(float(v)) is not None for v in mags) > 0.999 * len(mags)
     assert handled > 100_000
+    for v in (0.0, -0.0, math.inf, -math.inf, math.nan, math.copysign(math.nan, -1.0)):
+        assert fast_float_repr(v) == repr(v)  # written by the fast form, not left to dtoa
 
 
 def test_format_row_direct_buffer_equals_the_python_form():
