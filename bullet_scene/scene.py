@@ -399,11 +399,17 @@ class Scene:
     def true_force_at(self, p: Sequence[float], v: Sequence[float]) -> np.ndarray:
         """:meth:`true_force` with the tcp state ``p`` (m), ``v`` (m/s) of :meth:`tcp_state`
         already read (the state must be the current one: the law may re-select its features)."""
+        return np.array(self.true_force_xy_at(p, v))
+
+    def true_force_xy_at(self, p: Sequence[float], v: Sequence[float]) -> tuple[float, float]:
+        """:meth:`true_force_at` as two floats ``(fx, fy)``, N (no array: the truth probe's read
+        of every sample)."""
         if self.contact.model is self.contact_model:  # the compiled law, where it is ours
             f = native_contact_force(self.contact, p[0], p[1], v[0], v[1])
             if f is not None:
-                return np.array(f)
-        return self.contact_model.force(p[:2], v[:2])
+                return f
+        fx, fy = self.contact_model.force(p[:2], v[:2]).tolist()
+        return fx, fy
 
     def edge(self) -> EdgeQuery:
         """Exact edge geometry at the tcp: distance, closest point, normal, tangent, s."""

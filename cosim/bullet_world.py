@@ -83,9 +83,13 @@ class BulletWorld:
 
     def true_force(self) -> np.ndarray:
         """The ground truth (:class:`cosim.world.GroundTruth`): the scene's exact contact force."""
+        return np.array(self.true_force_xy())
+
+    def true_force_xy(self) -> tuple[float, float]:
+        """:meth:`true_force` as two floats ``(fx, fy)``, N (what the truth probe reads)."""
         if self._state is None:
             self._tcp_now()
-        return self.scene.true_force_at(*self._state)  # type: ignore[misc]
+        return self.scene.true_force_xy_at(*self._state)  # type: ignore[misc]
 
     def tcp_xy(self) -> np.ndarray:
         return self._tcp_now()[:2]

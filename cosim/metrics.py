@@ -37,23 +37,33 @@ class FollowMetrics:
     s_end: float | None = None
 
     def add(self, f_true: float, e_meas: float, tracking: float, s: float) -> None:
-        """One follow-phase sample: true force magnitude (N), measured error (N), tracking error (m)."""
+        """One follow-phase sample: true force magnitude (N), measured error (N), tracking error (m).
+
+        The peaks and extremes are kept as ``max``/``min`` keep them (a value replaces the
+        kept one only when it compares greater/smaller), written as comparisons.
+        """
         e = f_true - self.f_d
         self.n += 1
         self.sum_e += e
         self.sum_e2 += e * e
-        self.peak_e = max(self.peak_e, abs(e))
+        if abs(e) > self.peak_e:
+            self.peak_e = abs(e)
         self.sum_meas_e2 += e_meas * e_meas
-        if not (self.band[0] <= f_true <= self.band[1]):
+        lo, hi = self.band
+        if not (lo <= f_true <= hi):
             self.outside += 1
             self.run_outside += 1
-            self.longest_outside = max(self.longest_outside, self.run_outside)
+            if self.run_outside > self.longest_outside:
+                self.longest_outside = self.run_outside
         else:
             self.run_outside = 0
         self.sum_track2 += tracking * tracking
-        self.peak_track = max(self.peak_track, abs(tracking))
-        self.min_force = min(self.min_force, f_true)
-        self.max_force = max(self.max_force, f_true)
+        if abs(tracking) > self.peak_track:
+            self.peak_track = abs(tracking)
+        if f_true < self.min_force:
+            self.min_force = f_true
+        if f_true > self.max_force:
+            self.max_force = f_true
         if self.s_start is None:
             self.s_start = s
         self.s_end = s

@@ -23,6 +23,37 @@ from cosim.phases import COMPLETED, FOLLOW, PhaseMachine
 from cosim.sample import Sample, format_row
 from cosim.world import GroundTruth
 
+try:  # the normal error in C (optional at build time; the same bits)
+    from cosim._native.rows import dot2 as _dot2
+    from cosim._native.rows import normal_error as _normal_error
+except ImportError:  # pragma: no cover - no C compiler at install time
+    _dot2 = _normal_error = None
+
+_F64 = np.dtype(np.float64)
+
+
+def _dot_mode() -> int | None:
+    """The form in which numpy's ``n @ h`` of two float64 2-vectors sums (its BLAS decides: on
+    a CPU with FMA, OpenBLAS accumulates by fused multiply-adds): the ``mode`` of
+    :func:`cosim._native.rows.dot2` that gives numpy's bits on every probe, or None (the C
+    module not built, or no form matches: the numpy form runs). The probes, of a fixed seed,
+    are unit and random vectors of many magnitudes, and signed zeros."""
+    if _dot2 is None:
+        return None
+    rng = np.random.default_rng(23)
+    pairs = [(rng.normal(size=2) * 10.0 ** rng.integers(-3, 3), rng.normal(size=2))
+             for _ in range(64)]
+    pairs += [(np.array([-0.0, -0.0]), np.array([1.0, 1.0])), (np.array([-0.0, 0.0]),
+              np.array([0.0, -0.0])), (np.array([1e-200, -1e-200]), np.array([-1e-200, 1e-200]))]
+    for mode in (0, 1):
+        if all(_dot2(*n.tolist(), *h.tolist(), mode).hex() == float(n @ h).hex() for n, h in pairs):
+            return mode
+    return None
+
+
+#: the form of numpy's 2-vector dot here (None: the numpy form runs)
+_DOT_MODE = _dot_mode()
+
 __all__ = ["EdgeQueries", "MetricsObserver", "Observer", "TableObserver", "TruthProbe"]
 
 
@@ -61,7 +92,9 @@ class TruthProbe:
     Parameters
     ----------
     truth : GroundTruth
-        The world's truth (its true force and its workpiece).
+        The world's truth (its true force and its workpiece). Where it offers
+        ``true_force_xy()`` (the force as two floats, as :class:`cosim.bullet_world.BulletWorld`
+        does), that is read instead of ``true_force()`` (the same numbers, no array).
     edges : EdgeQueries
         Closest-point queries on ``truth.workpiece`` (shared with the robot side's progress
         when the nominal contour is the workpiece).
@@ -74,13 +107,18 @@ class TruthProbe:
         self.edges = edges
         self.track_ref = track_ref
         self._k = -1
-        self._f = np.zeros(2)
+        self._f = (0.0, 0.0)
         self._fmag = 0.0
+        self._force_xy = getattr(truth, "true_force_xy", None) or self._force_from_array
 
-    def force(self, k: int) -> tuple[np.ndarray, float]:
+    def _force_from_array(self) -> tuple[float, float]:
+        fx, fy = self.truth.true_force().tolist()
+        return fx, fy
+
+    def force(self, k: int) -> tuple[tuple[float, float], float]:
         """The true force (x, y) and its magnitude, N, of sample ``k`` (read once per sample)."""
         if k != self._k:
-            f = self.truth.true_force()
+            f = self._force_xy()
             self._k, self._f, self._fmag = k, f, math.hypot(f[0], f[1])
         return self._f, self._fmag
 
@@ -91,16 +129,24 @@ class TruthProbe:
         return None if BAND[0] <= fmag <= BAND[1] else f"force left the band ({fmag:.2f} N)"
 
     def fill(self, sample: Sample, k: int, tcp: np.ndarray, n_hat: np.ndarray) -> None:
-        """Write the truth fields of ``sample`` (sample ``k`` at ``tcp``, estimated normal ``n_hat``)."""
-        f_true, fmag = self.force(k)
+        """Write the truth fields of ``sample`` (sample ``k`` at ``tcp``, estimated normal ``n_hat``).
+
+        The normal error is the angle from the true normal n to ``n_hat`` = h,
+        atan2(n x h, n . h), rad.
+        """
+        (sample.force_true_x_N, sample.force_true_y_N), sample.force_true_N = self.force(k)
         q = self.edges.at(tcp)
         dist = float(q.distance)
         n_true = q.normal
-        sample.force_true_N = fmag
-        sample.force_true_x_N, sample.force_true_y_N = f_true[0], f_true[1]
-        sample.normal_true_x, sample.normal_true_y = n_true[0], n_true[1]
-        sample.normal_error_rad = math.atan2(n_true[0] * n_hat[1] - n_true[1] * n_hat[0],
-                                             float(n_true @ n_hat))
+        if _DOT_MODE is not None and n_true.dtype is _F64 and n_hat.dtype is _F64:
+            nx, ny = n_true.tolist()
+            hx, hy = n_hat.tolist()
+            sample.normal_error_rad = _normal_error(nx, ny, hx, hy, _DOT_MODE)
+        else:  # the numpy form the compiled one reproduces
+            nx, ny = n_true[0], n_true[1]
+            sample.normal_error_rad = math.atan2(nx * n_hat[1] - ny * n_hat[0],
+                                                 float(n_true @ n_hat))
+        sample.normal_true_x, sample.normal_true_y = nx, ny
         sample.edge_arc_length_m = float(q.arc_length)
         sample.edge_distance_m = dist
         sample.tracking_error_m = dist - self.track_ref

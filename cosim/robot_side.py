@@ -205,12 +205,13 @@ class RobotSide:
 
     def sample(self, e: float, u: float) -> Sample:
         """The record of this sample: the robot's fields, with the controller's e (N) and u (N/s)."""
-        tcp, f, n_hat = self.tcp, self.f, self.n_hat
+        # the 2-vectors' elements as plain floats (the same numbers as their numpy scalars)
+        (tx, ty), (fx, fy), (nx, ny) = self.tcp.tolist(), self.f.tolist(), self.n_hat.tolist()
         return Sample(
-            time_s=self.t, phase=self.phases.label, tcp_x_m=tcp[0], tcp_y_m=tcp[1],
-            setpoint_x_m=self.spx, setpoint_y_m=self.spy, force_meas_x_N=f[0],
-            force_meas_y_N=f[1], force_meas_normal_N=self.f_n, force_error_N=e,
-            normal_est_x=n_hat[0], normal_est_y=n_hat[1], v_n_cmd_m_per_s=self.v_n,
+            time_s=self.t, phase=self.phases.label, tcp_x_m=tx, tcp_y_m=ty,
+            setpoint_x_m=self.spx, setpoint_y_m=self.spy, force_meas_x_N=fx,
+            force_meas_y_N=fy, force_meas_normal_N=self.f_n, force_error_N=e,
+            normal_est_x=nx, normal_est_y=ny, v_n_cmd_m_per_s=self.v_n,
             v_t_cmd_m_per_s=self.v_t, v_x_cmd_m_per_s=self.vpx, v_y_cmd_m_per_s=self.vpy, u_N_per_s=u,
             preview=self.preview)
 

@@ -1,4 +1,5 @@
-/* The run table's CSV line in C (cosim.sample.format_row).
+/* The run table's cells in C: its CSV line (cosim.sample.format_row) and the truth probe's
+ * normal error (cosim.observers.TruthProbe).
  *
  * format_row(values, preview, floating) -> str
  *
@@ -8,8 +9,15 @@
  * else as str(v). The same text as the Python form, character for character.
  *
  * A float's repr is float_repr.h's exact-integer form where it answers (a run table's
- * magnitudes: about 0.1 us a cell against dtoa's 0.45), else CPython's; a row of floats and
+ * magnitudes: about 0.07 us a cell against dtoa's 0.45), else CPython's; a row of floats and
  * ASCII str cells only (the usual row) is written into one buffer, without an object a cell.
+ *
+ * normal_error(nx, ny, hx, hy, mode) -> float
+ *
+ * math.atan2(nx*hy - ny*hx, float(n @ h)) of two 2-vectors n = (nx, ny), h = (hx, hy) as the
+ * probe computes it on numpy arrays, with numpy's dot in the form ``mode`` (which form numpy's
+ * BLAS uses is probed at run time: cosim.observers._dot_mode). Built without FMA contraction,
+ * so each product and sum is rounded as numpy's scalars round it.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -18,6 +26,7 @@
 #include <string.h>
 
 #include "float_repr.h"
+#include "../../bullet_scene/_native/py_math.h"
 
 /* repr(x) of a double into buf (at least 32 bytes): the exact-integer fast form of
  * float_repr.h where it answers, else CPython's own (PyOS_double_to_string). Returns the
@@ -154,6 +163,63 @@ static PyObject *format_row(PyObject *self, PyObject *args)
     return out;
 }
 
+/* numpy's 0.0 + ddot(2, n, h): mode 0 sums the products in order (a BLAS, or numpy's own loop,
+ * without fused multiply-adds), mode 1 accumulates them by fused multiply-adds from zero
+ * (OpenBLAS's ddot tail on a CPU with FMA) */
+static double dot2(double nx, double ny, double hx, double hy, int mode)
+{
+    double d = 0.0;
+    if (mode == 1) {
+        d = fma(hx, nx, d);
+        d = fma(hy, ny, d);
+    } else {
+        d += hx * nx;
+        d += hy * ny;
+    }
+    return 0.0 + d;
+}
+
+/* the four doubles and the mode of dot2 / normal_error; 0, or -1 with an exception set */
+static int vec_args(PyObject *const *args, Py_ssize_t nargs, const char *name, double v[4],
+                    int *mode)
+{
+    if (nargs != 5) {
+        PyErr_Format(PyExc_TypeError, "%s takes 5 arguments (nx, ny, hx, hy, mode)", name);
+        return -1;
+    }
+    for (int i = 0; i < 4; i++) {
+        v[i] = PyFloat_AsDouble(args[i]);
+        if (v[i] == -1.0 && PyErr_Occurred()) return -1;
+    }
+    long m = PyLong_AsLong(args[4]);
+    if (m == -1 && PyErr_Occurred()) return -1;
+    if (m != 0 && m != 1) {
+        PyErr_Format(PyExc_ValueError, "%s: mode must be 0 or 1, not %ld", name, m);
+        return -1;
+    }
+    *mode = (int)m;
+    return 0;
+}
+
+static PyObject *py_dot2(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    double v[4];
+    int mode;
+    if (vec_args(args, nargs, "dot2", v, &mode) < 0) return NULL;
+    return PyFloat_FromDouble(dot2(v[0], v[1], v[2], v[3], mode));
+}
+
+static PyObject *normal_error(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    double v[4];
+    int mode;
+    if (vec_args(args, nargs, "normal_error", v, &mode) < 0) return NULL;
+    double cross = v[0] * v[3] - v[1] * v[2];
+    return PyFloat_FromDouble(py_atan2(cross, dot2(v[0], v[1], v[2], v[3], mode)));
+}
+
 static PyMethodDef methods[] = {
     {"float_repr", py_float_repr, METH_O,
      "float_repr(x) -> str: repr(float(x)) as format_row writes it."},
@@ -163,12 +229,18 @@ static PyMethodDef methods[] = {
     {"format_row", format_row, METH_VARARGS,
      "format_row(values, preview, floating) -> str: the cells joined by ',', floats (and "
      "instances of floating) as repr(float(v)), the rest as str(v)."},
+    {"dot2", (PyCFunction)(void (*)(void))py_dot2, METH_FASTCALL,
+     "dot2(nx, ny, hx, hy, mode) -> float: numpy's n @ h of two 2-vectors in the form mode "
+     "(0: products summed in order, 1: fused multiply-adds from zero)."},
+    {"normal_error", (PyCFunction)(void (*)(void))normal_error, METH_FASTCALL,
+     "normal_error(nx, ny, hx, hy, mode) -> float: math.atan2(nx*hy - ny*hx, n @ h), the dot "
+     "as dot2's mode."},
     {NULL, NULL, 0, NULL},
 };
 
 static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT, "cosim._native.rows",
-    "The run table's CSV line in C (see cosim.sample.format_row).", -1, methods,
+    "The run table's cells in C (see cosim.sample.format_row, cosim.observers.TruthProbe).", -1, methods,
     NULL, NULL, NULL, NULL,
 };
 
