@@ -50,6 +50,8 @@ __all__ = ["V_DIVERGED", "Reading", "RobotSide"]
 #: largest |v_n| before the controller counts as diverged, m/s
 V_DIVERGED = 1.0
 
+_NAN = math.nan
+
 
 class Reading(NamedTuple):
     """What :meth:`RobotSide.sense` hands the controller for one sample."""
@@ -205,15 +207,19 @@ class RobotSide:
 
     def sample(self, e: float, u: float) -> Sample:
         """The record of this sample: the robot's fields, with the controller's e (N) and u (N/s)."""
-        # the 2-vectors' elements as plain floats (the same numbers as their numpy scalars)
+        # the 2-vectors' elements as plain floats (the same numbers as their numpy scalars), and
+        # the fields in Sample's order: a positional call is a third of a keyword call's cost;
+        # the truth fields (nan) are the truth probe's (tests/test_record_paths.py pins the order)
         (tx, ty), (fx, fy), (nx, ny) = self.tcp.tolist(), self.f.tolist(), self.n_hat.tolist()
         return Sample(
-            time_s=self.t, phase=self.phases.label, tcp_x_m=tx, tcp_y_m=ty,
-            setpoint_x_m=self.spx, setpoint_y_m=self.spy, force_meas_x_N=fx,
-            force_meas_y_N=fy, force_meas_normal_N=self.f_n, force_error_N=e,
-            normal_est_x=nx, normal_est_y=ny, v_n_cmd_m_per_s=self.v_n,
-            v_t_cmd_m_per_s=self.v_t, v_x_cmd_m_per_s=self.vpx, v_y_cmd_m_per_s=self.vpy, u_N_per_s=u,
-            preview=self.preview)
+            self.t, self.phases.label, tx, ty,  # time_s, phase, tcp_x_m, tcp_y_m
+            self.spx, self.spy,  # setpoint_x_m, setpoint_y_m
+            fx, fy, self.f_n, e,  # force_meas_x_N, _y_N, force_meas_normal_N, force_error_N
+            _NAN, _NAN, _NAN,  # force_true_N, force_true_x_N, force_true_y_N
+            nx, ny, _NAN, _NAN, _NAN,  # normal_est_x, _y, normal_true_x, _y, normal_error_rad
+            self.v_n, self.v_t, self.vpx, self.vpy, u,  # v_n/v_t/v_x/v_y_cmd_m_per_s, u_N_per_s
+            _NAN, _NAN, _NAN,  # edge_arc_length_m, edge_distance_m, tracking_error_m
+            self.preview)
 
     def advance(self) -> bool:
         """Hand x_sp(k) to the robot controller and advance the world by T; False on a robot fault

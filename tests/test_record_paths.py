@@ -4,6 +4,7 @@ in C against the numpy form, bit for bit; the metrics' comparisons against max/m
 writer's gathered lines against one write a line."""
 
 import math
+from dataclasses import astuple
 
 import numpy as np
 import pytest
@@ -151,3 +152,24 @@ def test_the_writer_gathers_lines_and_writes_them_all_in_order(tmp_path):
             w.write(str(i))
         raise RuntimeError("interrupted")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv"]
+
+
+def test_robot_sample_fills_each_field_by_name():
+    """RobotSide.sample calls Sample positionally (its fields' order): each value lands in the
+    field of its name, and the truth fields are left to the probe (nan)."""
+    from types import SimpleNamespace
+
+    from cosim.robot_side import RobotSide
+
+    robot = SimpleNamespace(
+        t=1.0, phases=SimpleNamespace(label="follow"), tcp=np.array([2.0, 3.0]),
+        spx=4.0, spy=5.0, f=np.array([6.0, 7.0]), f_n=8.0, n_hat=np.array([9.0, 10.0]),
+        v_n=11.0, v_t=12.0, vpx=13.0, vpy=14.0, preview=[15.0])
+    got = RobotSide.sample(robot, 16.0, 17.0)
+    want = Sample(time_s=1.0, phase="follow", tcp_x_m=2.0, tcp_y_m=3.0, setpoint_x_m=4.0,
+                  setpoint_y_m=5.0, force_meas_x_N=6.0, force_meas_y_N=7.0,
+                  force_meas_normal_N=8.0, force_error_N=16.0, normal_est_x=9.0,
+                  normal_est_y=10.0, v_n_cmd_m_per_s=11.0, v_t_cmd_m_per_s=12.0,
+                  v_x_cmd_m_per_s=13.0, v_y_cmd_m_per_s=14.0, u_N_per_s=17.0, preview=[15.0])
+    assert repr(got) == repr(want)
+    assert all(type(v) is float for v in astuple(got) if not isinstance(v, (str, list)))
