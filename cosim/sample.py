@@ -108,15 +108,26 @@ _fixed_values = attrgetter(*(f.name for f in _FIXED))
 
 try:  # the same line in C (optional at build time; the same text)
     from cosim._native.rows import format_row as _format_row_c
+    from cosim._native.rows import format_slots as _format_slots
 except ImportError:  # pragma: no cover - no C compiler at install time
-    _format_row_c = None
+    _format_row_c = _format_slots = None
+
+# the slots of Sample's fields (member descriptors): the compiled line reads a Sample's values
+# straight from them
+_FIXED_SLOTS = tuple(vars(Sample)[f.name] for f in _FIXED)
+_PREVIEW_SLOT = vars(Sample)["preview"]
+_FLOATING = np.floating
 
 
 def format_row(sample: Sample) -> str:
     """One CSV line (without the newline): floats as ``repr`` (round-trip exact), the rest as ``str``."""
+    if _format_slots is not None and type(sample) is Sample:  # not a subclass: its own slots
+        row = _format_slots(sample, _FIXED_SLOTS, _PREVIEW_SLOT, _FLOATING)
+        if row is not None:
+            return row
     preview = sample.preview
     if _format_row_c is not None and type(preview) is list:
-        return _format_row_c(_fixed_values(sample), preview, np.floating)
+        return _format_row_c(_fixed_values(sample), preview, _FLOATING)
     return format_row_py(sample)
 
 

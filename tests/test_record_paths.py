@@ -173,3 +173,32 @@ def test_robot_sample_fills_each_field_by_name():
                   v_x_cmd_m_per_s=13.0, v_y_cmd_m_per_s=14.0, u_N_per_s=17.0, preview=[15.0])
     assert repr(got) == repr(want)
     assert all(type(v) is float for v in astuple(got) if not isinstance(v, (str, list)))
+
+
+def test_format_slots_error_handling_and_the_other_paths():
+    """The compiled line reads a Sample's own slots only: a subclass, a preview that is not a
+    list and an unset field take the other paths or fail as attribute access fails."""
+    from cosim._native.rows import format_slots
+
+    from cosim.sample import _FIXED_SLOTS, _PREVIEW_SLOT, format_row_py
+
+    s = Sample(1.0, "follow", preview=[0.5])
+    assert format_slots(s, _FIXED_SLOTS, _PREVIEW_SLOT, np.floating) == format_row_py(s)
+
+    class Sub(Sample):
+        __slots__ = ()
+
+    r = Sub(1.0, "follow", preview=[0.5])
+    assert format_row(r) == format_row_py(r)
+    s.preview = (0.5,)
+    assert format_slots(s, _FIXED_SLOTS, _PREVIEW_SLOT, np.floating) is None
+    assert format_row(s) == format_row_py(s)
+    with pytest.raises(AttributeError, match="preview"):
+        format_row(Sample.__new__(Sample))
+    s.preview = [0.5]
+    with pytest.raises(TypeError, match="member descriptor"):
+        format_slots(s, (Sample.__dict__["__init__"],), _PREVIEW_SLOT, np.floating)
+    with pytest.raises(TypeError, match="slot of this type"):
+        format_slots(object(), _FIXED_SLOTS, _PREVIEW_SLOT, np.floating)
+    with pytest.raises(TypeError, match="tuple"):
+        format_slots(s, list(_FIXED_SLOTS), _PREVIEW_SLOT, np.floating)

@@ -21,6 +21,7 @@
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+#include <structmember.h>
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
@@ -92,12 +93,12 @@ static PyObject *py_fast_float_repr(PyObject *self, PyObject *arg)
  * straight into one buffer: no object per cell. NULL without an exception when a cell is of
  * another kind (the general path then makes the row). No Python code runs in it, so the
  * preview list cannot change under it. */
-static PyObject *row_direct(PyObject *values, PyObject *preview)
+static PyObject *row_direct(PyObject *const *values, Py_ssize_t nv, PyObject *preview)
 {
-    Py_ssize_t nv = PyTuple_GET_SIZE(values), n = nv + PyList_GET_SIZE(preview);
+    Py_ssize_t n = nv + PyList_GET_SIZE(preview);
     size_t size = 1;
     for (Py_ssize_t i = 0; i < n; i++) {
-        PyObject *v = i < nv ? PyTuple_GET_ITEM(values, i) : PyList_GET_ITEM(preview, i - nv);
+        PyObject *v = i < nv ? values[i] : PyList_GET_ITEM(preview, i - nv);
         if (PyFloat_Check(v)) size += 32;
         else if (PyUnicode_CheckExact(v) && PyUnicode_IS_ASCII(v))
             size += (size_t)PyUnicode_GET_LENGTH(v) + 1;
@@ -107,7 +108,7 @@ static PyObject *row_direct(PyObject *values, PyObject *preview)
     if (!buf) return PyErr_NoMemory();
     char *o = buf;
     for (Py_ssize_t i = 0; i < n; i++) {
-        PyObject *v = i < nv ? PyTuple_GET_ITEM(values, i) : PyList_GET_ITEM(preview, i - nv);
+        PyObject *v = i < nv ? values[i] : PyList_GET_ITEM(preview, i - nv);
         if (i) *o++ = ',';
         if (PyFloat_Check(v)) {
             int len = repr_into(PyFloat_AS_DOUBLE(v), o);
@@ -127,14 +128,12 @@ static PyObject *row_direct(PyObject *values, PyObject *preview)
     return out;
 }
 
-static PyObject *format_row(PyObject *self, PyObject *args)
+/* the line of values (a tuple) and preview (a list): the direct buffer where it can, else one
+ * str a cell, joined */
+static PyObject *row_of(PyObject *values, PyObject *preview, PyObject *floating)
 {
-    PyObject *values, *preview, *floating;
-    (void)self;
-    if (!PyArg_ParseTuple(args, "O!O!O", &PyTuple_Type, &values, &PyList_Type, &preview,
-                          &floating))
-        return NULL;
-    PyObject *direct = row_direct(values, preview);
+    PyObject *direct = row_direct(((PyTupleObject *)values)->ob_item, PyTuple_GET_SIZE(values),
+                                  preview);
     if (direct || PyErr_Occurred()) return direct;
     Py_ssize_t nv = PyTuple_GET_SIZE(values), np_ = PyList_GET_SIZE(preview);
     PyObject *cells = PyList_New(nv + np_);
@@ -160,6 +159,78 @@ static PyObject *format_row(PyObject *self, PyObject *args)
     PyObject *out = sep ? PyUnicode_Join(sep, cells) : NULL;
     Py_XDECREF(sep);
     Py_DECREF(cells);
+    return out;
+}
+
+static PyObject *format_row(PyObject *self, PyObject *args)
+{
+    PyObject *values, *preview, *floating;
+    (void)self;
+    if (!PyArg_ParseTuple(args, "O!O!O", &PyTuple_Type, &values, &PyList_Type, &preview,
+                          &floating))
+        return NULL;
+    return row_of(values, preview, floating);
+}
+
+/* the value in obj's slot of member descriptor d (borrowed; NULL with AttributeError when
+ * unset), or NULL with TypeError when d is not an object slot of obj's type */
+static PyObject *slot_value(PyObject *obj, PyObject *d)
+{
+    if (Py_TYPE(d) != &PyMemberDescr_Type) {
+        PyErr_SetString(PyExc_TypeError, "format_slots: not a member descriptor");
+        return NULL;
+    }
+    PyMemberDescrObject *md = (PyMemberDescrObject *)d;
+    if (md->d_member->type != T_OBJECT_EX || !PyObject_TypeCheck(obj, PyDescr_TYPE(md))) {
+        PyErr_SetString(PyExc_TypeError, "format_slots: not an object slot of this type");
+        return NULL;
+    }
+    PyObject *v = *(PyObject **)((char *)obj + md->d_member->offset);
+    if (!v) PyErr_Format(PyExc_AttributeError, "%s", md->d_member->name);
+    return v;
+}
+
+#define MAX_SLOTS 64
+
+/* format_row of the record obj read straight from its slots: the fixed cells of the member
+ * descriptors ``fixed`` (a tuple), then the items of the list in slot ``preview``; None when
+ * that is not a list (the caller then formats the record its own way) */
+static PyObject *format_slots(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 4 || !PyTuple_Check(args[1])) {
+        PyErr_SetString(PyExc_TypeError, "format_slots(record, fixed, preview, floating): fixed "
+                        "must be a tuple of member descriptors");
+        return NULL;
+    }
+    PyObject *obj = args[0], *fixed = args[1], *floating = args[3];
+    Py_ssize_t nv = PyTuple_GET_SIZE(fixed);
+    if (nv > MAX_SLOTS) {
+        PyErr_SetString(PyExc_ValueError, "format_slots: too many fields");
+        return NULL;
+    }
+    PyObject *preview = slot_value(obj, args[2]);
+    if (!preview) return NULL;
+    if (!PyList_CheckExact(preview)) Py_RETURN_NONE;
+    PyObject *vals[MAX_SLOTS];
+    for (Py_ssize_t i = 0; i < nv; i++) {
+        vals[i] = slot_value(obj, PyTuple_GET_ITEM(fixed, i));
+        if (!vals[i]) return NULL;
+    }
+    /* the usual row runs no Python code, so the borrowed values stay valid; the general path
+     * may (str of a cell), so it gets a tuple of its own */
+    PyObject *direct = row_direct(vals, nv, preview);
+    if (direct || PyErr_Occurred()) return direct;
+    PyObject *values = PyTuple_New(nv);
+    if (!values) return NULL;
+    for (Py_ssize_t i = 0; i < nv; i++) {
+        Py_INCREF(vals[i]);
+        PyTuple_SET_ITEM(values, i, vals[i]);
+    }
+    Py_INCREF(preview);
+    PyObject *out = row_of(values, preview, floating);
+    Py_DECREF(preview);
+    Py_DECREF(values);
     return out;
 }
 
@@ -229,6 +300,10 @@ static PyMethodDef methods[] = {
     {"format_row", format_row, METH_VARARGS,
      "format_row(values, preview, floating) -> str: the cells joined by ',', floats (and "
      "instances of floating) as repr(float(v)), the rest as str(v)."},
+    {"format_slots", (PyCFunction)(void (*)(void))format_slots, METH_FASTCALL,
+     "format_slots(record, fixed, preview, floating) -> str | None: format_row of the values "
+     "in record's slots of the member descriptors fixed (a tuple) and of the list in slot "
+     "preview; None when that is not a list."},
     {"dot2", (PyCFunction)(void (*)(void))py_dot2, METH_FASTCALL,
      "dot2(nx, ny, hx, hy, mode) -> float: numpy's n @ h of two 2-vectors in the form mode "
      "(0: products summed in order, 1: fused multiply-adds from zero)."},
