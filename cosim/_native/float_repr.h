@@ -166,6 +166,12 @@ static int fr_shortest(double x, uint64_t *c_out, int *exp10_out)
     return 1;
 }
 
+/* "00" "01" ... "99" */
+static const char FR_DIGITS2[201] =
+    "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
+    "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
+    "8081828384858687888990919293949596979899";
+
 /* repr(x) into buf (>= 32 bytes), NUL-terminated; the length, or 0 where not handled */
 static int fast_float_repr(double x, char *buf)
 {
@@ -182,14 +188,20 @@ static int fast_float_repr(double x, char *buf)
         return (int)len;
     }
     if (!fr_shortest(neg ? -x : x, &c, &q10)) return 0;
-    char dig[24];
-    int n = 0;
-    char tmp[24];
-    while (c) {
-        tmp[n++] = (char)('0' + (int)(c % 10));
-        c /= 10;
+    /* the digits of c (at most 17), two at a time from the right */
+    char tmp[24], *dig = tmp + sizeof tmp;
+    while (c >= 100) {
+        dig -= 2;
+        memcpy(dig, FR_DIGITS2 + 2 * (c % 100), 2);
+        c /= 100;
     }
-    for (int i = 0; i < n; i++) dig[i] = tmp[n - 1 - i];
+    if (c >= 10) {
+        dig -= 2;
+        memcpy(dig, FR_DIGITS2 + 2 * c, 2);
+    } else {
+        *--dig = (char)('0' + (int)c);
+    }
+    int n = (int)(tmp + sizeof tmp - dig);
     int decpt = n + q10; /* dtoa's: x = 0.d1d2... 10^decpt */
     char *o = buf;
     if (neg) *o++ = '-';
