@@ -238,6 +238,25 @@ class PreviewSensor:
         offsets = np.array([ei - e0 for ei in e[1:]])
         return PreviewReading(offsets, float(e0), hits)
 
+    def fan(self) -> tuple | None:
+        """What the compiled fan of :meth:`measure` reads, for a caller that casts it in its own
+        C call (:meth:`cosim.preview_estimator.PreviewEstimator.update_fan`), or None where
+        :meth:`measure` is not the compiled one (not built, or a sensor that is not exactly
+        this class).
+
+        Returns
+        -------
+        tuple or None
+            ``(ray_test, half_length, z, mask, client, body, normal, noise_std)``: the
+            ``rayTestBatch`` the rays go through, the fan's constants and the noise source
+            (``rng.normal``, called as ``normal(0.0, noise_std, Np + 1)``; None without noise).
+            The caller adds the rays that hit another body to :attr:`foreign_hits`.
+        """
+        if not self.native or type(self) is not PreviewSensor or "measure" in vars(self):
+            return None
+        return (self._pb.rayTestBatch, self.half_length, self.z, WORKPIECE_RAY_GROUP, self.client,
+                self.body, self.rng.normal if self.noise_std > 0 else None, self.noise_std)
+
     def _measure_c(self, px: float, py: float, nx: float, ny: float, tx: float, ty: float,
                    spacing: float, n_points: int) -> PreviewReading:
         """:meth:`measure` with its fan, lists and hit processing in C (the same rayTestBatch

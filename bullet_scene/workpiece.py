@@ -39,7 +39,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -77,9 +77,11 @@ NEAR_GUARD = 1e-9
 Feature = SegmentFloats | ArcFloats | Corner
 
 
-@dataclass(frozen=True)
-class EdgeQuery:
+class EdgeQuery(NamedTuple):
     """Result of :meth:`Workpiece.query` for ``N`` points (arrays with leading axis ``N``).
+
+    A named tuple, not a frozen dataclass: the one-point query runs every sample, where the
+    dataclass's guarded ``__init__`` cost more than the query's arithmetic.
 
     Attributes
     ----------
@@ -370,7 +372,7 @@ class Workpiece:
         normal /= np.linalg.norm(normal, axis=1, keepdims=True)
         out = EdgeQuery(sd, cb, normal, rot90(normal), s[rows, best])
         if single:
-            return EdgeQuery(*(float(v[0]) if v.ndim == 1 else v[0] for v in vars(out).values()))
+            return EdgeQuery(*(float(v[0]) if v.ndim == 1 else v[0] for v in out))
         return out
 
     def _query_one(self, x: float, y: float) -> EdgeQuery:

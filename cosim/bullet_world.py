@@ -10,6 +10,7 @@ import pybullet as pb
 
 from bullet_scene.scene import Scene
 from bullet_scene.scene_config import SceneConfig
+from bullet_scene.sensors import PreviewSensor
 from bullet_scene.workpieces import make_workpiece
 from controllers.plant import ArmModel
 from cosim.config import RunConfig
@@ -93,6 +94,17 @@ class BulletWorld:
     def preview(self, origin: np.ndarray, normal: np.ndarray, tangent: np.ndarray,
                 spacing: float, Np: int) -> np.ndarray:
         return self.scene.preview_sensor.measure(origin, normal, tangent, spacing, Np).hits
+
+    def preview_fan(self, preview: Callable[..., np.ndarray]) -> PreviewSensor | None:
+        """The preview sensor, for a robot side that casts its fan and estimates from the hits
+        in one compiled call (:meth:`~bullet_scene.sensors.PreviewSensor.fan`) instead of
+        calling ``preview``, the world's :meth:`preview` as it would call it; None where it
+        must call ``preview``: one that is not this world's own (a timed or replaced one), a
+        world that is not exactly this class, or a sensor without the compiled fan."""
+        if type(self) is not BulletWorld or preview != self.preview:
+            return None
+        sensor = self.scene.preview_sensor
+        return sensor if sensor.fan() is not None else None
 
     def close(self) -> None:
         self.scene.close()

@@ -30,8 +30,10 @@ try:  # the compiled envelope gaps and sort (optional at build time; bit-identic
     from bullet_scene._native.preview import preview_edge as _preview_edge
     from bullet_scene._native.preview import preview_errors as _preview_errors
     from bullet_scene._native.preview import preview_errors_unsorted as _preview_errors_unsorted
+    from bullet_scene._native.preview import sense_preview as _sense_preview
 except ImportError:  # pragma: no cover - no C compiler at install time
     _complex_mul = _preview_edge = _preview_errors = _along_keys = _preview_errors_unsorted = None
+    _sense_preview = None
 
 
 def _numpy_complex_mode() -> bool | None:
@@ -271,6 +273,14 @@ class PreviewEstimator:
         # write and only every max_trail appends the kept points move back to the front
         self._buf = np.empty((2 * self.max_trail, 2))
         self._lo = self._hi = 0
+        self._fan_state: tuple | None = None  # update_fan's constants (with _buf and _edge)
+
+    @property
+    def fan_ready(self) -> bool:
+        """Whether :meth:`update_fan` can run: the compiled steps are in use and the sort's form
+        was found (:data:`_ALONG`), on an estimator that is exactly this class."""
+        return (self.native and _sense_preview is not None and _ALONG is not None
+                and type(self) is PreviewEstimator and "update" not in vars(self))
 
     def reset(self) -> None:
         """Forget the trail (a new run)."""
@@ -322,3 +332,31 @@ class PreviewEstimator:
             self._edge)
         return previewed_force_errors(tcp, t_hat, spacing, Np, self._edge[:n], self.radius,
                                       self.Kt, self.noise, centres)
+
+    def update_fan(self, sensor, tcp_x: float, tcp_y: float, nx: float, ny: float,
+                   spacing: float, Np: int, fallback_x: float, fallback_y: float) -> list[float]:
+        """:meth:`update` (``centres`` None) on the hits of ``sensor``'s fan, measured in the same
+        compiled call: ``sensor.measure((tcp_x, tcp_y), n, t, spacing, Np)`` with the normal
+        ``n = (nx, ny)`` and ``t = (-ny, nx)``, then the trail, the edge points and the gaps
+        (:mod:`bullet_scene._native.preview` ``sense_preview``: the same pybullet call, the
+        same numbers bit for bit, no arrays in between). Only where :attr:`fan_ready` and
+        ``sensor.fan()`` is not None (:class:`bullet_scene.sensors.PreviewSensor`); the
+        fallback contact point is ``(fallback_x, fallback_y)``, m. Returns p(k+1) … p(k+Np), N.
+        """
+        if (self._fan_state is None or self._fan_state[2] is not self._edge
+                or len(self._edge) < self.max_trail + Np + 1):
+            if len(self._edge) < self.max_trail + Np + 1:
+                self._edge = np.empty((self.max_trail + Np + 1, 2))
+            self._fan_state = (self._buf, self.max_trail, self._edge, self.radius, self.Kt,
+                               max(1e-6, CHORD_PER_NOISE_BEHIND * self.noise),
+                               max(1e-6, CHORD_PER_NOISE_AHEAD * self.noise), math.hypot, _FUSED,
+                               _ALONG, _ALONG_MAX_ROWS)
+        self._lo, self._hi, n, foreign, p = _sense_preview(
+            sensor.fan(), self._fan_state, self._lo, self._hi, tcp_x, tcp_y, nx, ny, spacing, Np,
+            fallback_x, fallback_y)
+        if foreign:
+            sensor.foreign_hits += foreign
+        if p is None:  # the compiled gaps declined: the numpy path decides, on the same edge
+            p = previewed_force_errors(np.array([tcp_x, tcp_y]), np.array([-ny, nx]), spacing, Np,
+                                       self._edge[:n], self.radius, self.Kt, self.noise).tolist()
+        return p

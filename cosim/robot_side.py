@@ -107,6 +107,12 @@ class RobotSide:
         make_preview = preview_estimator if preview_estimator is not None else PreviewEstimator
         self.preview_estimator = make_preview(self.r, config.Kt, noise=config.preview_noise)
         self._faults = FaultGuard(self.phases, WORLD_FAULTS, world_fault)
+        # the preview sensor whose fan the estimator casts in its own compiled call (the same
+        # pybullet call and numbers as world.preview, then update, without arrays between
+        # them), where the world offers it for its own preview and the estimator can; else None
+        fan = getattr(world, "preview_fan", None)
+        ready = self.Np > 0 and getattr(self.preview_estimator, "fan_ready", False)
+        self._fan = fan(world.preview) if fan is not None and ready else None
         self._zeros = [0.0] * self.Np
         self.n0 = contour.normal_at(config.start_s)
         self.start = contour.point_at(config.start_s) + self.n0 * (self.r + config.approach_gap)
@@ -158,14 +164,19 @@ class RobotSide:
         if self.Np:
             spacing = v_t * self.T
             nx, ny = float(n_hat[0]), float(n_hat[1])
-            t_hat = np.array([-ny, nx])
-            hits = world.preview(tcp, n_hat, t_hat, spacing, self.Np)
             # when the ray under the tool sees no edge, the contact point from the force stands
-            # in (tcp - a n_hat, in plain floats: the same arithmetic as on the 2-vectors)
+            # in: tcp - a n_hat (in plain floats: the same arithmetic as on the 2-vectors)
             a = self.r - min(fmag / config.Kt, self.r)
             cx, cy = float(tcp[0]), float(tcp[1])
-            contact = np.array([cx - a * nx, cy - a * ny])
-            preview = self.preview_estimator.update(tcp, t_hat, spacing, hits, contact).tolist()
+            if self._fan is not None:
+                preview = self.preview_estimator.update_fan(self._fan, cx, cy, nx, ny, spacing,
+                                                            self.Np, cx - a * nx, cy - a * ny)
+            else:
+                t_hat = np.array([-ny, nx])
+                hits = world.preview(tcp, n_hat, t_hat, spacing, self.Np)
+                contact = np.array([cx - a * nx, cy - a * ny])
+                preview = self.preview_estimator.update(tcp, t_hat, spacing, hits,
+                                                        contact).tolist()
         else:
             preview = self._zeros
         self.preview = preview

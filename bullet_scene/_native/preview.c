@@ -34,6 +34,7 @@
 #include <math.h>
 #include "f64_buffer.h"
 #include "py_math.h"
+#include "ray_fan.h"
 
 /* numpy's hypot (its loop calls the C library's) */
 static inline double hypot_c(double a, double b) { return hypot(a, b); }
@@ -234,30 +235,25 @@ static int parse_errors(PyObject *args, int sorting, PyObject **hypot, Py_buffer
     return 0;
 }
 
-static PyObject *errors_entry(PyObject *args, int sorting)
+/* errors_core of the unsorted points p (M rows), sorted first in the order of numpy's stable
+ * argsort of the keys of form ``mode`` (a stable insertion sort: the points come nearly in
+ * order, the trail, then the look-ahead), a short first chord searched: 1 done, 0 left to the
+ * numpy path (a NaN key, which numpy sorts last, or an undecided chord), -1 error */
+static int sorted_errors(int fused, int mode, PyObject *hypot, const double *p, Py_ssize_t M,
+                         double *out, Py_ssize_t Np, const double *c, const double *d)
 {
-    PyObject *hypot;
-    Py_buffer pv, ov, cv;
-    int have_c, fused, mode = 0, r = -1;
-    double d[10]; /* tcp_x, tcp_y, t_x, t_y, spacing, ext, radius, Kt, min_behind, min_ahead */
-    if (parse_errors(args, sorting, &hypot, &pv, &ov, &cv, &have_c, d, &fused, &mode) < 0)
-        return NULL;
-    Py_ssize_t M = pv.shape[0], Np = ov.len / 8;
-    const double *p = (const double *)pv.buf;
     double *sorted = NULL;
-    if (sorting && M > 1) {
-        /* the points in the order of numpy's stable argsort of the keys: a stable insertion
-         * sort (the points come nearly in order: the trail, then the look-ahead) */
+    int r = 0;
+    if (M > 1) {
         sorted = PyMem_Malloc(sizeof(double) * 3 * (size_t)M);
         if (!sorted) {
             PyErr_NoMemory();
-            goto done;
+            return -1;
         }
         double *key = sorted + 2 * M;
-        r = 0;
         for (Py_ssize_t j = 0; j < M; j++) {
             double k = along_key(mode, p[2 * j], p[2 * j + 1], d[0], d[1], d[2], d[3]);
-            if (isnan(k)) goto done; /* numpy sorts NaN last: left to it */
+            if (isnan(k)) goto done;
             Py_ssize_t i = j;
             while (i > 0 && key[i - 1] > k) {
                 key[i] = key[i - 1];
@@ -271,11 +267,28 @@ static PyObject *errors_entry(PyObject *args, int sorting)
         }
         p = sorted;
     }
-    r = errors_core(fused, sorting, hypot, p, M, (double *)ov.buf, Np,
-                    have_c ? (const double *)cv.buf : NULL, d[0], d[1], d[2], d[3], d[4], d[5],
-                    d[6], d[7], d[8], d[9]);
+    r = errors_core(fused, 1, hypot, p, M, out, Np, c, d[0], d[1], d[2], d[3], d[4], d[5], d[6],
+                    d[7], d[8], d[9]);
 done:
     PyMem_Free(sorted);
+    return r;
+}
+
+static PyObject *errors_entry(PyObject *args, int sorting)
+{
+    PyObject *hypot;
+    Py_buffer pv, ov, cv;
+    int have_c, fused, mode = 0, r;
+    double d[10]; /* tcp_x, tcp_y, t_x, t_y, spacing, ext, radius, Kt, min_behind, min_ahead */
+    if (parse_errors(args, sorting, &hypot, &pv, &ov, &cv, &have_c, d, &fused, &mode) < 0)
+        return NULL;
+    Py_ssize_t M = pv.shape[0], Np = ov.len / 8;
+    const double *p = (const double *)pv.buf, *c = have_c ? (const double *)cv.buf : NULL;
+    if (sorting)
+        r = sorted_errors(fused, mode, hypot, p, M, (double *)ov.buf, Np, c, d);
+    else
+        r = errors_core(fused, 0, hypot, p, M, (double *)ov.buf, Np, c, d[0], d[1], d[2], d[3],
+                        d[4], d[5], d[6], d[7], d[8], d[9]);
     PyBuffer_Release(&pv);
     PyBuffer_Release(&ov);
     if (have_c) PyBuffer_Release(&cv);
@@ -318,6 +331,66 @@ static PyObject *along_keys(PyObject *self, PyObject *args)
     PyBuffer_Release(&ev);
     PyBuffer_Release(&ov);
     Py_RETURN_NONE;
+}
+
+/* preview_edge's work (see there) on the trail buffer b (nb rows, its points b[*lo:*hi]) and
+ * the hits h (nh rows) into o, *n rows; 0, or -1 with an exception set */
+static int edge_points(PyObject *hypot, double *b, Py_ssize_t nb, Py_ssize_t *lo_p,
+                       Py_ssize_t *hi_p, Py_ssize_t max_trail, const double *h, Py_ssize_t nh,
+                       double fx, double fy, double tcpx, double tcpy, double reach, double *o,
+                       Py_ssize_t *n_p)
+{
+    Py_ssize_t lo = *lo_p, hi = *hi_p;
+    int f0 = isfinite(h[0]) && isfinite(h[1]);
+    double ux = f0 ? h[0] : fx, uy = f0 ? h[1] : fy;
+    int add = hi == lo;
+    if (!add) {
+        double d;
+        if (py_hypot(hypot, ux - b[2 * (hi - 1)], uy - b[2 * (hi - 1) + 1], &d) < 0) return -1;
+        add = d > 1e-7;
+    }
+    if (add) { /* _append */
+        if (hi == nb) {
+            Py_ssize_t n = hi - lo;
+            memmove(b, b + 2 * lo, sizeof(double) * 2 * (size_t)n);
+            lo = 0;
+            hi = n;
+        }
+        b[2 * hi] = ux;
+        b[2 * hi + 1] = uy;
+        hi += 1;
+        if (hi - lo > max_trail) lo += 1;
+    }
+    Py_ssize_t n = 0;
+    /* a point farther than the reach along x or y is farther in hypot too (which is never
+     * below the larger leg: the margin covers any libm within 1e-12 of the exact value), so
+     * most of the trail, behind the roller, is dropped without its hypot */
+    double far = reach * (1.0 + 1e-12);
+    for (Py_ssize_t i = lo; i < hi; i++) {
+        double dx = b[2 * i] - tcpx, dy = b[2 * i + 1] - tcpy;
+        if (fabs(dx) > far || fabs(dy) > far) continue;
+        if (hypot_c(dx, dy) <= reach) {
+            o[2 * n] = b[2 * i];
+            o[2 * n + 1] = b[2 * i + 1];
+            n++;
+        }
+    }
+    if (n == 0) { /* keep.any() is False: the point under the tool */
+        o[0] = ux;
+        o[1] = uy;
+        n = 1;
+    }
+    for (Py_ssize_t i = 1; i < nh; i++) {
+        if (isfinite(h[2 * i]) && isfinite(h[2 * i + 1])) {
+            o[2 * n] = h[2 * i];
+            o[2 * n + 1] = h[2 * i + 1];
+            n++;
+        }
+    }
+    *lo_p = lo;
+    *hi_p = hi;
+    *n_p = n;
+    return 0;
 }
 
 /* preview_edge(buf, lo, hi, max_trail, hits, fallback_x, fallback_y, tcp_x, tcp_y, reach,
@@ -365,50 +438,117 @@ static PyObject *preview_edge(PyObject *self, PyObject *args)
                         "(Np + 1, 2), out (max_trail + Np + 1, 2))");
         goto done;
     }
-    int f0 = isfinite(h[0]) && isfinite(h[1]);
-    double ux = f0 ? h[0] : fx, uy = f0 ? h[1] : fy;
-    int add = hi == lo;
-    if (!add) {
-        double d;
-        if (py_hypot(hypot, ux - b[2 * (hi - 1)], uy - b[2 * (hi - 1) + 1], &d) < 0) goto done;
-        add = d > 1e-7;
-    }
-    if (add) { /* _append */
-        if (hi == nb) {
-            Py_ssize_t n = hi - lo;
-            memmove(b, b + 2 * lo, sizeof(double) * 2 * (size_t)n);
-            lo = 0;
-            hi = n;
-        }
-        b[2 * hi] = ux;
-        b[2 * hi + 1] = uy;
-        hi += 1;
-        if (hi - lo > max_trail) lo += 1;
-    }
-    Py_ssize_t n = 0;
-    for (Py_ssize_t i = lo; i < hi; i++) {
-        if (hypot_c(b[2 * i] - tcpx, b[2 * i + 1] - tcpy) <= reach) {
-            o[2 * n] = b[2 * i];
-            o[2 * n + 1] = b[2 * i + 1];
-            n++;
-        }
-    }
-    if (n == 0) { /* keep.any() is False: the point under the tool */
-        o[0] = ux;
-        o[1] = uy;
-        n = 1;
-    }
-    for (Py_ssize_t i = 1; i < nh; i++) {
-        if (isfinite(h[2 * i]) && isfinite(h[2 * i + 1])) {
-            o[2 * n] = h[2 * i];
-            o[2 * n + 1] = h[2 * i + 1];
-            n++;
-        }
-    }
+    Py_ssize_t n;
+    if (edge_points(hypot, b, nb, &lo, &hi, max_trail, h, nh, fx, fy, tcpx, tcpy, reach, o,
+                    &n) < 0)
+        goto done;
     result = Py_BuildValue("(nnn)", lo, hi, n);
 done:
     PyBuffer_Release(&bv);
     PyBuffer_Release(&hv);
+    PyBuffer_Release(&ov);
+    return result;
+}
+
+/* sense_preview(fan, state, lo, hi, px, py, nx, ny, spacing, Np, fallback_x, fallback_y)
+ *   -> (lo, hi, n, foreign, preview)
+ *
+ * One sample of the preview path of RobotSide.sense in one call: PreviewSensor.measure's
+ * check, noise draw and ray fan (ray_fan.h, the same rayTestBatch call), then
+ * PreviewEstimator.update on its hits (edge_points, then sorted_errors), with the tangent
+ * t = (-ny, nx). fan: (ray_test, h, z, mask, client, body, normal, noise_std), ``normal`` the
+ * sensor's rng.normal (called as normal(0.0, noise_std, Np + 1)) or None for no noise;
+ * state: (buf, max_trail, out, radius, Kt, min_behind, min_ahead, hypot, fused, mode,
+ * max_rows), the estimator's trail buffer and edge array (as preview_edge's) and the
+ * constants of _native_errors. preview: the list p(k+1) .. p(k+Np), or None when the compiled
+ * gaps declined (more than max_rows edge points, a NaN key, an undecided chord): the edge is
+ * then in out[:n], for the numpy path. foreign: the rays that hit another body.
+ */
+static PyObject *sense_preview(PyObject *self, PyObject *args)
+{
+    PyObject *ray_test, *normal, *buf_o, *out_o, *hypot;
+    double h, z, std, radius, Kt, d[10], px, py, nx, ny, spacing, fx, fy;
+    long mask, client, body;
+    Py_ssize_t max_trail, max_rows, lo, hi, Np;
+    int fused, mode;
+    (void)self;
+    if (!PyArg_ParseTuple(args, "(OddlllOd)(OnOddddOpin)nndddddndd", &ray_test, &h, &z, &mask,
+                          &client, &body, &normal, &std, &buf_o, &max_trail, &out_o, &radius,
+                          &Kt, &d[8], &d[9], &hypot, &fused, &mode, &max_rows, &lo, &hi, &px,
+                          &py, &nx, &ny, &spacing, &Np, &fx, &fy))
+        return NULL;
+    if (!PyCallable_Check(hypot) || (mode < 0 || mode > 2) || Np < 1) {
+        PyErr_SetString(PyExc_ValueError, "sense_preview: hypot must be callable, mode 0, 1 or 2 "
+                        "and Np >= 1");
+        return NULL;
+    }
+    double tx = -ny, ty = nx;
+    if (check_fan(hypot, nx, ny, tx, ty, spacing, Np) < 0) return NULL;
+    Py_ssize_t nh = Np + 1;
+    Py_buffer bv, ov, zv;
+    int have_z = 0;
+    PyObject *result = NULL, *noise = NULL, *preview = NULL;
+    double *w = NULL;
+    if (f64_buffer(buf_o, &bv, 2 * max_trail, 2, 1, "buf") < 0) return NULL;
+    if (f64_buffer(out_o, &ov, -1, 2, 1, "out") < 0) {
+        PyBuffer_Release(&bv);
+        return NULL;
+    }
+    if (max_trail < 1 || lo < 0 || hi < lo || hi > 2 * max_trail
+        || ov.shape[0] < max_trail + nh) {
+        PyErr_SetString(PyExc_ValueError, "sense_preview: inconsistent trail bounds or sizes "
+                        "(0 <= lo <= hi <= 2 max_trail, out (max_trail + Np + 1, 2))");
+        goto done;
+    }
+    if (normal != Py_None) { /* measure's noise, drawn before the rays */
+        noise = PyObject_CallFunction(normal, "ddn", 0.0, std, nh);
+        if (!noise) goto done;
+        if (f64_buffer(noise, &zv, nh, 0, 0, "noise") < 0) goto done;
+        have_z = 1;
+    }
+    w = PyMem_Malloc(sizeof(double) * (size_t)(3 * nh + Np));
+    if (!w) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    double *hits = w, *e = hits + 2 * nh, *p = e + nh;
+    Py_ssize_t foreign = 0, n;
+    if (cast_fan(ray_test, px, py, nx, ny, tx, ty, spacing, nh, h, z, mask, client, body,
+                 have_z ? (const double *)zv.buf : NULL, hits, e, &foreign) < 0)
+        goto done;
+    double *o = (double *)ov.buf;
+    if (edge_points(hypot, (double *)bv.buf, 2 * max_trail, &lo, &hi, max_trail, hits, nh, fx, fy,
+                    px, py, 1.5 * radius + (double)Np * spacing, o, &n) < 0)
+        goto done;
+    int r = 0;
+    if (n <= max_rows) {
+        /* _native_errors' arguments: tcp, t, spacing, ext, radius, Kt (d[8], d[9] parsed) */
+        d[0] = px; d[1] = py; d[2] = tx; d[3] = ty; d[4] = spacing;
+        d[5] = 2.0 * radius + (double)Np * spacing; d[6] = radius; d[7] = Kt;
+        r = sorted_errors(fused, mode, hypot, o, n, p, Np, NULL, d);
+        if (r < 0) {
+            if (!PyErr_Occurred()) PyErr_NoMemory();
+            goto done;
+        }
+    }
+    if (r) {
+        preview = PyList_New(Np);
+        if (!preview) goto done;
+        for (Py_ssize_t i = 0; i < Np; i++) {
+            PyObject *v = PyFloat_FromDouble(p[i]);
+            if (!v) goto done;
+            PyList_SET_ITEM(preview, i, v);
+        }
+    } else {
+        preview = Py_NewRef(Py_None);
+    }
+    result = Py_BuildValue("(nnnnO)", lo, hi, n, foreign, preview);
+done:
+    PyMem_Free(w);
+    Py_XDECREF(preview);
+    if (have_z) PyBuffer_Release(&zv);
+    Py_XDECREF(noise);
+    PyBuffer_Release(&bv);
     PyBuffer_Release(&ov);
     return result;
 }
@@ -424,6 +564,10 @@ static PyObject *complex_mul(PyObject *self, PyObject *args)
 }
 
 static PyMethodDef methods[] = {
+    {"sense_preview", sense_preview, METH_VARARGS,
+     "sense_preview(fan, state, lo, hi, px, py, nx, ny, spacing, Np, fallback_x, fallback_y) -> "
+     "(lo, hi, n, foreign, preview): the preview sensor's fan and the estimator's update in one "
+     "call (the same rayTestBatch call and numbers; preview None: the numpy path decides)."},
     {"preview_edge", preview_edge, METH_VARARGS,
      "preview_edge(buf, lo, hi, max_trail, hits, fallback_x, fallback_y, tcp_x, tcp_y, reach, "
      "hypot, out) -> (lo, hi, n): the trail updated and the edge points written to out "
