@@ -58,6 +58,11 @@ from bullet_scene.edges import (
 from bullet_scene.workpiece_body import build_body
 from controllers.errors import CosimError
 
+try:  # the one-point query in C (optional at build time; the same numbers bit for bit)
+    from bullet_scene._native.edges import query_one as _query_one_c
+except ImportError:  # pragma: no cover - no C compiler at install time
+    _query_one_c = None
+
 __all__ = ["MAX_TURN", "NEAR_GUARD", "EdgeQuery", "Feature", "Workpiece"]
 
 #: turns sharper than this (rad) make the signed distance ambiguous and are refused
@@ -178,6 +183,13 @@ class Workpiece:
         self._rows = [(f, float(self._s0[i]), tuple(map(float, start_n[i])), tuple(map(float, end_n[i])))
                       for i, f in enumerate(floats)]
         self._piece_features: tuple[Feature, ...] = tuple(floats)
+        # the same rows for the compiled one-point query: kind (0 segment, 1 arc), the
+        # plain-float parameters (padded to 10), s0, the start and the end normal
+        self._table = np.array([(0.0 if isinstance(f, SegmentFloats) else 1.0, *f,
+                                 *(0.0,) * (10 - len(f)), s0, *sn, *en)
+                                for f, s0, sn, en in self._rows])
+        #: answer one-point queries in C (:mod:`bullet_scene._native.edges`) where it was built
+        self.native = _query_one_c is not None
         self._corners = tuple(
             Corner(*(float(c) for c in (*self._vertices[j], *self._vertex_n_before[j],
                                         *self._vertex_n_after[j])))
@@ -376,7 +388,11 @@ class Workpiece:
         return out
 
     def _query_one(self, x: float, y: float) -> EdgeQuery:
-        """:meth:`query` for one point in plain floats (same rules as the vectorised path)."""
+        """:meth:`query` for one point in plain floats (same rules as the vectorised path), in
+        C where it was built (:attr:`native`: the same numbers bit for bit)."""
+        if self.native:
+            sd, cx, cy, nx, ny, sc = _query_one_c(self._table, x, y, math.hypot)
+            return EdgeQuery(sd, np.array([cx, cy]), np.array([nx, ny]), np.array([-ny, nx]), sc)
         best = None
         for piece, s0, sn, en in self._rows:
             where, cx, cy, ds, nn = piece.closest(x, y)

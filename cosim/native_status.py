@@ -24,6 +24,7 @@ EXT_MODULES: tuple[str, ...] = (
     "cosim._native.rows",
     "bullet_scene._native.jr3",
     "bullet_scene._native.rays",
+    "bullet_scene._native.edges",
 )
 
 _warned = False

@@ -269,3 +269,48 @@ def test_offset_path_has_no_repeated_points(name: str) -> None:
     steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
     assert steps.min() > 1e-6
     assert steps.max() < 1.5 * 1.4e-4
+
+
+@pytest.mark.parametrize("name", [*BUILTIN_CONTOURS, "step-rounded"])
+def test_the_compiled_one_point_query_equals_the_plain_float_one(name: str) -> None:
+    """bullet_scene._native.edges.query_one against _query_one's plain floats, byte for byte
+    (the sign of zero included), at points all round the edge: on it, at its junctions and arc
+    ends, in the arcs' centres, on the lead-in and lead-out, and at NaN."""
+    wp = make_workpiece("step", corner_radius=0.005) if name == "step-rounded" else builtin(name)
+    assert wp.native
+    rng = np.random.default_rng(9)
+    pts = wp.point_at(rng.uniform(-0.05, wp.length + 0.05, 400)) + rng.normal(0, 0.02, (400, 2))
+    arcs = [p.center for p in wp.pieces if hasattr(p, "center")]
+    pts = np.vstack([pts, wp.point_at(np.linspace(-0.01, wp.length + 0.01, 50)), wp.junctions,
+                     wp.junctions + 1e-3, *(np.atleast_2d(c) for c in arcs), [[math.nan, 0.0]]])
+    for k, (x, y) in enumerate(pts.tolist()):
+        got = wp._query_one(x, y)
+        wp.native = False
+        want = wp._query_one(x, y)
+        wp.native = True
+        assert _exact(got) == _exact(want), k
+
+
+def _exact(q) -> list:
+    """An edge query's fields as bytes and exact reprs (the sign of zero and NaN included)."""
+    return [v.tobytes() if isinstance(v, np.ndarray) else repr(v) for v in q]
+
+
+def test_the_compiled_one_point_query_rejects_a_bad_table() -> None:
+    from bullet_scene._native.edges import query_one
+
+    wp = builtin("step")
+    table = wp._table
+    q = wp._query_one(0.1, 0.0)
+    assert query_one(table, 0.1, 0.0, math.hypot) == (q.distance, *q.closest, *q.normal,
+                                                      q.arc_length)
+    with pytest.raises(ValueError, match="table must be"):
+        query_one(table[:, :15].copy(), 0.1, 0.0, math.hypot)
+    with pytest.raises(ValueError, match="at least one piece"):
+        query_one(table[:0], 0.1, 0.0, math.hypot)
+    bad = table.copy()
+    bad[1, 0] = 2.0
+    with pytest.raises(ValueError, match="kind must be"):
+        query_one(bad, 0.1, 0.0, math.hypot)
+    with pytest.raises(TypeError, match="hypot"):
+        query_one(table, 0.1, 0.0, None)

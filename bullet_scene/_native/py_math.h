@@ -1,9 +1,9 @@
 /* CPython's math functions as the compiled paths that must give the Python form's bits need
- * them (substeps.c, preview.c, setpoint.c).
+ * them (substeps.c, preview.c, setpoint.c, edges.c; through edge_geometry.h, ray_fan.h).
  *
  * math.hypot is not the C library's hypot (CPython has its own correctly rounded algorithm), so
  * it is called through Python; math.atan2 is the C library's after CPython's own special cases,
- * which are reproduced here.
+ * which are reproduced here, as is the float remainder (x % y).
  */
 #ifndef PY_MATH_H
 #define PY_MATH_H
@@ -36,6 +36,19 @@ static inline double py_atan2(double y, double x)
     }
     if (isinf(x) || y == 0.) return copysign(copysign(1., x) == 1. ? 0. : M_PI, y);
     return atan2(y, x);
+}
+
+/* CPython's float remainder vx % wx (Objects/floatobject.c float_rem; wx != 0): the sign of
+ * the divisor */
+static inline double py_fmod(double vx, double wx)
+{
+    double mod = fmod(vx, wx);
+    if (mod) {
+        if ((wx < 0) != (mod < 0)) mod += wx;
+    } else {
+        mod = copysign(0.0, wx);
+    }
+    return mod;
 }
 
 #endif

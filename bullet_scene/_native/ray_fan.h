@@ -118,8 +118,8 @@ done:
     return rc;
 }
 
-static int check_fan(PyObject *hypot, double nx, double ny, double tx, double ty, double spacing,
-                     Py_ssize_t n_points)
+static inline int check_fan(PyObject *hypot, double nx, double ny, double tx, double ty,
+                            double spacing, Py_ssize_t n_points)
 {
     double hn, ht;
     if (py_hypot(hypot, nx, ny, &hn) < 0 || py_hypot(hypot, tx, ty, &ht) < 0) return -1;

@@ -9,9 +9,9 @@
  * step(physicsClientId=cid). The pybullet functions are the callables passed in (the module's,
  * or a proxy's), called with the same arguments as the Python path, so a recording proxy logs
  * the same calls. Every floating-point operation is the Python path's, in its order (built
- * with -ffp-contract=off); hypot is Python's own math.hypot (passed in: CPython's is not the C
- * library's), atan2 CPython's (py_math.h), the float remainder
- * CPython's.
+ * with -ffp-contract=off); the features' geometry is edge_geometry.h's (hypot Python's own
+ * math.hypot, passed in: CPython's is not the C library's; atan2 and the float remainder
+ * CPython's, py_math.h).
  *
  * servo: (get_states, set_torques, body, joints, torque_mode, ref_rows, i0, kv, kpos, ki, ie,
  *         grav, tmax, dt, friction); ie (a list of 6) is updated in place; ref_rows a list of
@@ -26,6 +26,7 @@
  */
 #include "servo_law.h"
 #include "py_math.h"
+#include "edge_geometry.h"
 
 #define MAXC 8 /* contacts kept per step; more raise (the law merges to one or two) */
 
@@ -42,17 +43,6 @@ typedef struct {
 } Contact;
 
 static PyObject *S_pcid, *S_forces_pcid; /* kwnames */
-
-static double py_fmod(double vx, double wx) /* CPython's float % (wx != 0) */
-{
-    double mod = fmod(vx, wx);
-    if (mod) {
-        if ((wx < 0) != (mod < 0)) mod += wx;
-    } else {
-        mod = copysign(0.0, wx);
-    }
-    return mod;
-}
 
 static int tuple_floats(PyObject *t, int n, double *out)
 {
@@ -74,33 +64,15 @@ static int interior(Contact *C, PyObject *f, double x, double y, double *h)
     double v[6];
     if (t == (PyTypeObject *)C->seg_t) { /* SegmentFloats.interior */
         if (tuple_floats(f, 6, v) < 0) return -1;
-        double wx = x - v[0], wy = y - v[1];
-        double tt = wx * v[2] + wy * v[3];
-        if (!(v[4] <= tt && tt < v[5])) return 0;
-        double nx = v[3], ny = -v[2];
-        h[0] = wx * nx + wy * ny; h[1] = nx; h[2] = ny;
-        return 1;
+        return seg_interior(v, x, y, h);
     }
     if (t == (PyTypeObject *)C->arc_t) { /* ArcFloats.interior */
         if (tuple_floats(f, 6, v) < 0) return -1;
-        double ox = v[0], oy = v[1], rad = v[2], phi0 = v[3], sigma = v[4], sweep = v[5];
-        double wx = x - ox, wy = y - oy, rho;
-        if (py_hypot(C->hypot, wx, wy, &rho) < 0) return -1;
-        if (rho == 0.0) return 0;
-        double dphi = py_fmod(sigma * (py_atan2(wy, wx) - phi0), 2.0 * M_PI);
-        if (!(dphi < sweep)) return 0;
-        h[0] = sigma * (rho - rad); h[1] = sigma * wx / rho; h[2] = sigma * wy / rho;
-        return 1;
+        return arc_interior(C->hypot, v, x, y, h);
     }
     if (t == (PyTypeObject *)C->corner_t) { /* Corner.interior */
         if (tuple_floats(f, 6, v) < 0) return -1;
-        double nax = v[2], nay = v[3], nbx = v[4], nby = v[5];
-        double wx = x - v[0], wy = y - v[1], delta;
-        if (!(nax * wy - nay * wx >= 0.0 && wx * nby - wy * nbx > 0.0)) return 0;
-        if (wx * (nax + nbx) + wy * (nay + nby) <= 0.0) return 0;
-        if (py_hypot(C->hypot, wx, wy, &delta) < 0) return -1;
-        h[0] = delta; h[1] = wx / delta; h[2] = wy / delta;
-        return 1;
+        return corner_interior(C->hypot, v, x, y, h);
     }
     PyObject *res = PyObject_CallMethod(f, "interior", "dd", x, y); /* any other feature */
     if (!res) return -1;
