@@ -136,7 +136,7 @@ def test_the_pruned_one_point_query_equals_the_whole_one(n, monkeypatch):
         with monkeypatch.context() as m:
             m.setattr(wp, "_prune", None)  # every piece, as before
             whole = wp.query(pt)
-        for k, v in vars(whole).items():
+        for k, v in whole._asdict().items():
             assert np.asarray(getattr(pruned, k)).tobytes() == np.asarray(v).tobytes(), (k, pt)
     assert len(wp._candidates(0.55, 0.12)) < n / 4  # and it does prune
 
