@@ -339,10 +339,17 @@ class PreviewEstimator:
         compiled call: ``sensor.measure((tcp_x, tcp_y), n, t, spacing, Np)`` with the normal
         ``n = (nx, ny)`` and ``t = (-ny, nx)``, then the trail, the edge points and the gaps
         (:mod:`bullet_scene._native.preview` ``sense_preview``: the same pybullet call, the
-        same numbers bit for bit, no arrays in between). Only where :attr:`fan_ready` and
-        ``sensor.fan()`` is not None (:class:`bullet_scene.sensors.PreviewSensor`); the
-        fallback contact point is ``(fallback_x, fallback_y)``, m. Returns p(k+1) … p(k+Np), N.
+        same numbers bit for bit, no arrays in between). Only where :attr:`fan_ready`;
+        ``sensor`` is a :class:`bullet_scene.sensors.PreviewSensor` (where its ``fan()`` is
+        None, its ``measure`` and :meth:`update` run). The fallback contact point is
+        ``(fallback_x, fallback_y)``, m. Returns p(k+1) … p(k+Np), N.
         """
+        fan = sensor.fan()
+        if fan is None:  # the sensor's compiled fan was switched off since: measure, then update
+            tcp, t_hat = np.array([tcp_x, tcp_y]), np.array([-ny, nx])
+            hits = sensor.measure(tcp, (nx, ny), t_hat, spacing, Np).hits
+            return self.update(tcp, t_hat, spacing, hits,
+                               np.array([fallback_x, fallback_y])).tolist()
         if (self._fan_state is None or self._fan_state[2] is not self._edge
                 or len(self._edge) < self.max_trail + Np + 1):
             if len(self._edge) < self.max_trail + Np + 1:
@@ -352,7 +359,7 @@ class PreviewEstimator:
                                max(1e-6, CHORD_PER_NOISE_AHEAD * self.noise), math.hypot, _FUSED,
                                _ALONG, _ALONG_MAX_ROWS)
         self._lo, self._hi, n, foreign, p = _sense_preview(
-            sensor.fan(), self._fan_state, self._lo, self._hi, tcp_x, tcp_y, nx, ny, spacing, Np,
+            fan, self._fan_state, self._lo, self._hi, tcp_x, tcp_y, nx, ny, spacing, Np,
             fallback_x, fallback_y)
         if foreign:
             sensor.foreign_hits += foreign

@@ -55,6 +55,8 @@ def test_the_fused_update_equals_measure_then_update(noise_std, preview_noise):
         for s, e in ((sb, eb), (sc, ec)):
             hits = s.measure(tcp, np.array([nx, ny]), t_hat, spacing, Np).hits
             got.append(e.update(tcp, t_hat, spacing, hits, np.array([fx, fy])).tolist())
+        if k == 200:  # the sensor's compiled fan switched off: update_fan measures, updates
+            sa.native = sb.native = False
         assert all(isinstance(v, float) for v in got[0]) and len(got[0]) == Np
         assert np.array(got[0]).tobytes() == np.array(got[1]).tobytes(), k
         assert np.array(got[0]).tobytes() == np.array(got[2]).tobytes(), k
