@@ -25,6 +25,7 @@ EXT_MODULES: tuple[str, ...] = (
     "bullet_scene._native.jr3",
     "bullet_scene._native.rays",
     "bullet_scene._native.edges",
+    "cosim._native.fmi_calls",
 )
 
 _warned = False
