@@ -50,6 +50,8 @@ __all__ = ["V_DIVERGED", "Reading", "RobotSide"]
 #: largest |v_n| before the controller counts as diverged, m/s
 V_DIVERGED = 1.0
 
+_NAN = math.nan
+
 
 class Reading(NamedTuple):
     """What :meth:`RobotSide.sense` hands the controller for one sample."""
@@ -107,6 +109,12 @@ class RobotSide:
         make_preview = preview_estimator if preview_estimator is not None else PreviewEstimator
         self.preview_estimator = make_preview(self.r, config.Kt, noise=config.preview_noise)
         self._faults = FaultGuard(self.phases, WORLD_FAULTS, world_fault)
+        # the preview sensor whose fan the estimator casts in its own compiled call (the same
+        # pybullet call and numbers as world.preview, then update, without arrays between
+        # them), where the world offers it for its own preview and the estimator can; else None
+        fan = getattr(world, "preview_fan", None)
+        ready = self.Np > 0 and getattr(self.preview_estimator, "fan_ready", False)
+        self._fan = fan(world.preview) if fan is not None and ready else None
         self._zeros = [0.0] * self.Np
         self.n0 = contour.normal_at(config.start_s)
         self.start = contour.point_at(config.start_s) + self.n0 * (self.r + config.approach_gap)
@@ -158,14 +166,19 @@ class RobotSide:
         if self.Np:
             spacing = v_t * self.T
             nx, ny = float(n_hat[0]), float(n_hat[1])
-            t_hat = np.array([-ny, nx])
-            hits = world.preview(tcp, n_hat, t_hat, spacing, self.Np)
             # when the ray under the tool sees no edge, the contact point from the force stands
-            # in (tcp - a n_hat, in plain floats: the same arithmetic as on the 2-vectors)
+            # in: tcp - a n_hat (in plain floats: the same arithmetic as on the 2-vectors)
             a = self.r - min(fmag / config.Kt, self.r)
             cx, cy = float(tcp[0]), float(tcp[1])
-            contact = np.array([cx - a * nx, cy - a * ny])
-            preview = self.preview_estimator.update(tcp, t_hat, spacing, hits, contact).tolist()
+            if self._fan is not None:
+                preview = self.preview_estimator.update_fan(self._fan, cx, cy, nx, ny, spacing,
+                                                            self.Np, cx - a * nx, cy - a * ny)
+            else:
+                t_hat = np.array([-ny, nx])
+                hits = world.preview(tcp, n_hat, t_hat, spacing, self.Np)
+                contact = np.array([cx - a * nx, cy - a * ny])
+                preview = self.preview_estimator.update(tcp, t_hat, spacing, hits,
+                                                        contact).tolist()
         else:
             preview = self._zeros
         self.preview = preview
@@ -205,14 +218,19 @@ class RobotSide:
 
     def sample(self, e: float, u: float) -> Sample:
         """The record of this sample: the robot's fields, with the controller's e (N) and u (N/s)."""
-        tcp, f, n_hat = self.tcp, self.f, self.n_hat
+        # the 2-vectors' elements as plain floats (the same numbers as their numpy scalars), and
+        # the fields in Sample's order: a positional call is a third of a keyword call's cost;
+        # the truth fields (nan) are the truth probe's (tests/test_record_paths.py pins the order)
+        (tx, ty), (fx, fy), (nx, ny) = self.tcp.tolist(), self.f.tolist(), self.n_hat.tolist()
         return Sample(
-            time_s=self.t, phase=self.phases.label, tcp_x_m=tcp[0], tcp_y_m=tcp[1],
-            setpoint_x_m=self.spx, setpoint_y_m=self.spy, force_meas_x_N=f[0],
-            force_meas_y_N=f[1], force_meas_normal_N=self.f_n, force_error_N=e,
-            normal_est_x=n_hat[0], normal_est_y=n_hat[1], v_n_cmd_m_per_s=self.v_n,
-            v_t_cmd_m_per_s=self.v_t, v_x_cmd_m_per_s=self.vpx, v_y_cmd_m_per_s=self.vpy, u_N_per_s=u,
-            preview=self.preview)
+            self.t, self.phases.label, tx, ty,  # time_s, phase, tcp_x_m, tcp_y_m
+            self.spx, self.spy,  # setpoint_x_m, setpoint_y_m
+            fx, fy, self.f_n, e,  # force_meas_x_N, _y_N, force_meas_normal_N, force_error_N
+            _NAN, _NAN, _NAN,  # force_true_N, force_true_x_N, force_true_y_N
+            nx, ny, _NAN, _NAN, _NAN,  # normal_est_x, _y, normal_true_x, _y, normal_error_rad
+            self.v_n, self.v_t, self.vpx, self.vpy, u,  # v_n/v_t/v_x/v_y_cmd_m_per_s, u_N_per_s
+            _NAN, _NAN, _NAN,  # edge_arc_length_m, edge_distance_m, tracking_error_m
+            self.preview)
 
     def advance(self) -> bool:
         """Hand x_sp(k) to the robot controller and advance the world by T; False on a robot fault
