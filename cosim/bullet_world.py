@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -64,7 +64,7 @@ class BulletWorld:
         self._tcp = self._state = None
         self.scene.reset(tcp_xy)
 
-    def set_setpoint(self, xy: np.ndarray) -> None:
+    def set_setpoint(self, xy: Sequence[float]) -> None:
         self.scene.set_setpoint(xy)
 
     def advance_sample(self) -> None:

@@ -15,6 +15,7 @@ workpiece), see :class:`cosim.observers.TruthProbe`.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Protocol
 
 import numpy as np
@@ -38,8 +39,9 @@ class World(Protocol):
     def reset(self, tcp_xy: np.ndarray) -> None:
         """Put the tool at rest with its tcp at ``tcp_xy`` (m)."""
 
-    def set_setpoint(self, xy: np.ndarray) -> None:
-        """The Cartesian position set-point for the coming sample (m)."""
+    def set_setpoint(self, xy: Sequence[float]) -> None:
+        """The Cartesian position set-point ``(x, y)`` for the coming sample (m): two floats,
+        a tuple from the robot side (not necessarily an array)."""
 
     def advance_sample(self) -> None:
         """Advance the world by one controller sample T."""
@@ -137,7 +139,7 @@ class ModelWorld:
         self._sp = self._origin.copy()
         self._update()
 
-    def set_setpoint(self, xy: np.ndarray) -> None:
+    def set_setpoint(self, xy: Sequence[float]) -> None:
         self._sp = np.asarray(xy, float).copy()
 
     def advance_sample(self) -> None:

@@ -6,6 +6,7 @@ They let the master be timed (and tested) alone: :func:`cosim.master.run_loop` o
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -43,7 +44,7 @@ class NullWorld:
     def reset(self, tcp_xy: np.ndarray) -> None:
         """Nothing to reset."""
 
-    def set_setpoint(self, xy: np.ndarray) -> None:
+    def set_setpoint(self, xy: Sequence[float]) -> None:
         """Ignored: the tool does not move."""
 
     def advance_sample(self) -> None:

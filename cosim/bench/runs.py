@@ -6,7 +6,7 @@ import contextlib
 import gc
 import tempfile
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -77,7 +77,7 @@ class SetpointLog:
         self.start = np.array(xy, float)
         self._world.reset(xy)
 
-    def set_setpoint(self, xy: np.ndarray) -> None:
+    def set_setpoint(self, xy: Sequence[float]) -> None:
         """Log the set-point, then send it."""
         self.setpoints.append(np.array(xy, float))
         self._world.set_setpoint(xy)
