@@ -140,7 +140,11 @@ static int ufunc_loop_resolve(PyObject *fn, PyObject *buf, double *p, Py_ssize_t
     const UFuncHead *u = (const UFuncHead *)fn;
     UFuncLoop cand = NULL;
     void *cand_data = NULL;
-    if (u->nin != 1 || u->nout != 1 || !u->types || !u->functions) return 0;
+    /* the head's fields must read as a one-input, one-output ufunc's (nargs = nin + nout, a
+     * sane count of loops) before its tables are touched: a numpy whose struct differs from
+     * this head falls back to the ufunc call rather than reading past it */
+    if (u->nin != 1 || u->nout != 1 || u->nargs != 2 || u->ntypes <= 0 || u->ntypes > 256
+        || !u->types || !u->functions) return 0;
     for (int k = 0; k < u->ntypes; k++)
         if (u->types[2 * k] == NPY_DOUBLE_NUM && u->types[2 * k + 1] == NPY_DOUBLE_NUM) {
             cand = u->functions[k];
