@@ -4,6 +4,7 @@ handling."""
 
 import numpy as np
 import pytest
+from _blas_forms import require_form
 from bullet_scene._native.jr3 import jr3_plan, jr3_run, jr3_step, small_matmul
 
 from bullet_scene.force_noise import Jr3Sensor
@@ -12,6 +13,7 @@ from bullet_scene.force_noise import Jr3Sensor
 def _pair(stage, quantise, noise_counts=1.0):
     made = [Jr3Sensor(0.028, np.random.default_rng(4), stage=stage, quantise=quantise,
                       noise_counts=noise_counts) for _ in range(2)]
+    require_form(made[0]._mode, "the JR3 filter's matmul")
     assert made[0]._mode is not None  # built, and numpy's matmul reproduced
     made[1]._mode = None  # the numpy step
     return made

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from _blas_forms import needs_form
 from bullet_scene._native.preview import complex_mul, preview_errors
 
 import cosim.preview_estimator as pe
@@ -14,6 +15,7 @@ from cosim.preview_estimator import PreviewEstimator, previewed_force_errors
 R, KT = 0.01, 13850.0
 
 
+@needs_form(pe._FUSED, "the preview estimator's complex multiply")
 def test_the_compiled_path_was_built_and_reproduces_numpys_complex_multiply():
     assert pe.NATIVE
     rng = np.random.default_rng(5)
@@ -70,6 +72,7 @@ def test_previewed_force_errors_equal_the_numpy_form_bit_for_bit():
     assert 150 < native < 600  # both: the compiled path, and the fallback (short end chords)
 
 
+@needs_form(pe._FUSED, "the preview estimator's complex multiply")
 @pytest.mark.parametrize("max_trail", [400, 7])  # 7: the trail buffer wraps, oldest dropped
 def test_the_estimator_along_a_corner_equals_the_numpy_form(max_trail):
     """Two estimators, compiled and numpy, fed the same readings of a tool resting, then
@@ -168,6 +171,7 @@ def test_preview_errors_error_handling():
     assert (out == 7.0).all()
 
 
+@needs_form(pe._ALONG, "the preview estimator's keys along the tangent")
 def test_the_sort_along_the_tangent_reproduces_numpys_keys_and_order():
     """The C sort's keys are numpy's ``(edge - tcp) @ t_hat`` byte for byte on the test edges
     (the import-time probe found their form), and its order numpy's stable argsort's, ties
@@ -187,6 +191,7 @@ def test_the_sort_along_the_tangent_reproduces_numpys_keys_and_order():
         assert keys.tobytes() == ((edge - tcp) @ t_hat).tobytes(), case
 
 
+@needs_form(pe._ALONG, "the preview estimator's keys along the tangent")
 def test_the_unsorted_compiled_path_equals_the_numpy_form_and_searches_short_chords():
     """previewed_force_errors' C path from unsorted points (the sort and the short-chord search
     in C): the numpy form's errors byte for byte, on edges with clusters at rest (short first
@@ -214,6 +219,7 @@ def test_the_unsorted_compiled_path_equals_the_numpy_form_and_searches_short_cho
     assert decided >= 395 and searched > 50
 
 
+@needs_form(pe._ALONG, "the preview estimator's keys along the tangent")
 def test_preview_errors_unsorted_error_handling():
     from bullet_scene._native.preview import along_keys, preview_errors_unsorted
 

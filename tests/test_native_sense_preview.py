@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from _blas_forms import needs_form
 from bullet_scene._native.preview import sense_preview
 from test_native_rays import BODY, FakeRays
 
@@ -16,6 +17,9 @@ import cosim.preview_estimator as pe
 from bullet_scene.sensors import PreviewSensor
 from cosim.config import RunConfig
 from cosim.preview_estimator import PreviewEstimator
+
+#: every test here runs the fused path, which the estimator takes only with its compiled sort
+pytestmark = needs_form(pe._ALONG, "the preview estimator's keys along the tangent")
 
 R, KT = 0.01, 13850.0
 

@@ -8,6 +8,7 @@ from dataclasses import astuple
 
 import numpy as np
 import pytest
+from _blas_forms import needs_form
 from cosim._native.rows import dot2, normal_error
 
 import cosim.observers as observers
@@ -35,6 +36,7 @@ def _normal_pairs(rng, n):
     return out
 
 
+@needs_form(observers._DOT_MODE, "the truth probe's 2-vector dot")
 def test_the_probe_found_numpys_dot_and_the_forms_differ():
     """The probe chose a form here (the C module is built), and the other form is not numpy's
     dot on these vectors, so choosing matters."""
@@ -45,6 +47,7 @@ def test_the_probe_found_numpys_dot_and_the_forms_differ():
     assert sum(dot2(*a.tolist(), *b.tolist(), other) != float(a @ b) for a, b in pairs) > 10
 
 
+@needs_form(observers._DOT_MODE, "the truth probe's 2-vector dot")
 def test_normal_error_equals_the_numpy_form_bit_for_bit():
     rng = np.random.default_rng(11)
     mode = observers._DOT_MODE
@@ -86,6 +89,7 @@ def _filled(q, f, n_hat, mode, monkeypatch):
     return s
 
 
+@needs_form(observers._DOT_MODE, "the truth probe's 2-vector dot")
 def test_the_probes_two_paths_fill_the_same_sample(monkeypatch):
     """The compiled path and the numpy form (the C module missing, or numpy's dot of a form
     the probe does not know) write the same row, character for character."""
