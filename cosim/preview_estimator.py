@@ -142,6 +142,25 @@ CHORD_PER_NOISE_BEHIND = 100.0
 CHORD_PER_NOISE_AHEAD = 20.0
 
 
+def _min_chords(noise: float) -> tuple[float, float]:
+    """The shortest chords (behind, ahead) the ends are extended along for a preview noise
+    ``noise`` (m): :data:`CHORD_PER_NOISE_BEHIND` and ``_AHEAD`` noise stds, at least 1 µm."""
+    return max(1e-6, CHORD_PER_NOISE_BEHIND * noise), max(1e-6, CHORD_PER_NOISE_AHEAD * noise)
+
+
+def _extension(radius: float, Np: int, spacing: float) -> float:
+    """How far the ends are extended straight (m): far enough for the roller (``radius``, m) to
+    reach from here to the last look-ahead centre, Np ``spacing`` ahead."""
+    return 2.0 * radius + Np * spacing
+
+
+def _reach(radius: float, Np: int, spacing: float) -> float:
+    """How far from the roller centre trail points are kept (m): what the roller can reach from
+    here to the last look-ahead centre; farther back the edge may turn so far (a small arc under
+    a large roller) that the order along the tangent breaks."""
+    return 1.5 * radius + Np * spacing
+
+
 def previewed_force_errors(tcp: np.ndarray, t_hat: np.ndarray, spacing: float, Np: int,
                            edge: np.ndarray, radius: float, Kt: float,
                            noise: float = 0.0, centres: np.ndarray | None = None,
@@ -189,15 +208,16 @@ def previewed_force_errors(tcp: np.ndarray, t_hat: np.ndarray, spacing: float, N
     poly = _as_complex(edge[along.argsort(kind="stable")])
     t_c = complex(float(t_hat[0]), float(t_hat[1]))
     # straight continuations beyond the measured ends, far enough for the roller to reach
-    ext = 2.0 * radius + Np * spacing
+    ext = _extension(radius, Np, spacing)
     # each along the chord to the nearest point at least 1 µm away: exact points lie on the
     # edge, so a short chord on one face is exact, while (nearly) coincident points, as the
     # sensor gives at rest, would aim it anywhere, and a long chord could span a corner. Noisy
     # points need longer chords (CHORD_PER_NOISE_*): over a cluster of readings taken at rest,
     # a 1 µm chord between two noisy points can point 0.4 rad off, and the 20 mm extension
     # along it then passes millimetres from the roller
-    d0 = _end_direction(poly, max(1e-6, CHORD_PER_NOISE_BEHIND * noise), t_c)
-    d1 = -_end_direction(poly[::-1], max(1e-6, CHORD_PER_NOISE_AHEAD * noise), -t_c)
+    behind, ahead = _min_chords(noise)
+    d0 = _end_direction(poly, behind, t_c)
+    d1 = -_end_direction(poly[::-1], ahead, -t_c)
     poly = np.concatenate(((poly[0] - ext * d0,), poly, (poly[-1] + ext * d1,)))
     if centres is None:
         index = _INDEX.get(Np)
@@ -223,9 +243,7 @@ def _native_errors(edge: np.ndarray, tcp: np.ndarray, t_hat: np.ndarray, spacing
         centres = np.ascontiguousarray(centres, dtype=float)
     args = (np.ascontiguousarray(edge, dtype=float), out, centres,
             float(tcp[0]), float(tcp[1]), float(t_hat[0]), float(t_hat[1]), spacing,
-            2.0 * radius + Np * spacing, radius, Kt,
-            max(1e-6, CHORD_PER_NOISE_BEHIND * noise),
-            max(1e-6, CHORD_PER_NOISE_AHEAD * noise), math.hypot, _FUSED)
+            _extension(radius, Np, spacing), radius, Kt, *_min_chords(noise), math.hypot, _FUSED)
     done = _preview_errors_unsorted(*args, _ALONG) if sort else _preview_errors(*args)
     return out if done else None
 
@@ -311,10 +329,8 @@ class PreviewEstimator:
         if self._hi == self._lo or math.hypot(*(under - self._buf[self._hi - 1])) > 1e-7:
             self._append(under)
         trail = self._buf[self._lo:self._hi]
-        # only what the roller can reach from here to the last look-ahead centre: farther back the
-        # edge may turn so far (a small arc under a large roller) that the order along t breaks
-        rel = trail - tcp
-        keep = np.hypot(rel[:, 0], rel[:, 1]) <= 1.5 * self.radius + Np * spacing
+        rel = trail - tcp  # only what the roller can reach (_reach)
+        keep = np.hypot(rel[:, 0], rel[:, 1]) <= _reach(self.radius, Np, spacing)
         ahead = hits[1:] if finite[1:].all() else hits[1:][finite[1:]]
         edge = np.concatenate((trail[keep] if keep.any() else under[None], ahead))
         return previewed_force_errors(tcp, t_hat, spacing, Np, edge, self.radius, self.Kt,
@@ -328,7 +344,7 @@ class PreviewEstimator:
         tx, ty = float(tcp[0]), float(tcp[1])
         self._lo, self._hi, n = _preview_edge(
             self._buf, self._lo, self._hi, self.max_trail, hits, float(fallback_contact[0]),
-            float(fallback_contact[1]), tx, ty, 1.5 * self.radius + Np * spacing, math.hypot,
+            float(fallback_contact[1]), tx, ty, _reach(self.radius, Np, spacing), math.hypot,
             self._edge)
         return previewed_force_errors(tcp, t_hat, spacing, Np, self._edge[:n], self.radius,
                                       self.Kt, self.noise, centres)
@@ -355,12 +371,12 @@ class PreviewEstimator:
             if len(self._edge) < self.max_trail + Np + 1:
                 self._edge = np.empty((self.max_trail + Np + 1, 2))
             self._fan_state = (self._buf, self.max_trail, self._edge, self.radius, self.Kt,
-                               max(1e-6, CHORD_PER_NOISE_BEHIND * self.noise),
-                               max(1e-6, CHORD_PER_NOISE_AHEAD * self.noise), math.hypot, _FUSED,
-                               _ALONG, _ALONG_MAX_ROWS)
+                               *_min_chords(self.noise), math.hypot, _FUSED, _ALONG,
+                               _ALONG_MAX_ROWS)
         self._lo, self._hi, n, foreign, p = _sense_preview(
             fan, self._fan_state, self._lo, self._hi, tcp_x, tcp_y, nx, ny, spacing, Np,
-            fallback_x, fallback_y)
+            fallback_x, fallback_y, _reach(self.radius, Np, spacing),
+            _extension(self.radius, Np, spacing))
         if foreign:
             sensor.foreign_hits += foreign
         if p is None:  # the compiled gaps declined: the numpy path decides, on the same edge

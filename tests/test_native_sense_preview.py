@@ -92,29 +92,30 @@ def test_sense_preview_error_handling():
     (sa, _, _), (ea, _, _), _fakes = _trio(0.0, 0.0)
     ea.update_fan(sa, 0.0, R, 0.0, 1.0, 1e-4, 3, 0.0, 0.0)
     state, fan = ea._fan_state, sa.fan()
+    REACH_EXT = pe._reach(R, 3, 1e-4), pe._extension(R, 3, 1e-4)  # the estimator's, Np = 3
     with pytest.raises(ValueError, match="unit vectors"):
         ea.update_fan(sa, 0.0, R, 0.0, 1.1, 1e-4, 3, 0.0, 0.0)
     with pytest.raises(ValueError, match="spacing >= 0"):
         ea.update_fan(sa, 0.0, R, 0.0, 1.0, -1e-4, 3, 0.0, 0.0)
     with pytest.raises(ValueError, match="inconsistent"):
-        sense_preview(fan, state, 5, 2, 0.0, R, 0.0, 1.0, 1e-4, 3, 0.0, 0.0)  # hi < lo
+        sense_preview(fan, state, 5, 2, 0.0, R, 0.0, 1.0, 1e-4, 3, 0.0, 0.0, *REACH_EXT)  # hi < lo
     with pytest.raises(ValueError, match="inconsistent"):  # the edge array too small
         sense_preview(fan, (*state[:2], np.empty((4, 2)), *state[3:]), 0, 0, 0.0, R, 0.0,
-                      1.0, 1e-4, 3, 0.0, 0.0)
+                      1.0, 1e-4, 3, 0.0, 0.0, *REACH_EXT)
     with pytest.raises(ValueError, match="buf must be"):
         sense_preview(fan, (np.empty((3, 2)), *state[1:]), 0, 0, 0.0, R, 0.0, 1.0, 1e-4, 3,
-                      0.0, 0.0)
+                      0.0, 0.0, *REACH_EXT)
     with pytest.raises(ValueError, match="Np >= 1"):
-        sense_preview(fan, state, 0, 0, 0.0, R, 0.0, 1.0, 1e-4, 0, 0.0, 0.0)
+        sense_preview(fan, state, 0, 0, 0.0, R, 0.0, 1.0, 1e-4, 0, 0.0, 0.0, *REACH_EXT)
     with pytest.raises(ValueError, match="noise must be"):  # a noise source of the wrong size
         sense_preview((*fan[:6], lambda m, s, n: np.zeros(n - 1), 1.0), state, 0, 0, 0.0, R,
-                      0.0, 1.0, 1e-4, 3, 0.0, 0.0)
+                      0.0, 1.0, 1e-4, 3, 0.0, 0.0, *REACH_EXT)
 
     def broken(s, e, **kw):
         raise RuntimeError("ray test failed")
 
     with pytest.raises(RuntimeError, match="ray test failed"):
-        sense_preview((broken, *fan[1:]), state, 0, 0, 0.0, R, 0.0, 1.0, 1e-4, 3, 0.0, 0.0)
+        sense_preview((broken, *fan[1:]), state, 0, 0, 0.0, R, 0.0, 1.0, 1e-4, 3, 0.0, 0.0, *REACH_EXT)
 
 
 def test_the_robot_side_fuses_only_the_worlds_own_preview():

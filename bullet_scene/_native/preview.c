@@ -450,13 +450,14 @@ done:
     return result;
 }
 
-/* sense_preview(fan, state, lo, hi, px, py, nx, ny, spacing, Np, fallback_x, fallback_y)
- *   -> (lo, hi, n, foreign, preview)
+/* sense_preview(fan, state, lo, hi, px, py, nx, ny, spacing, Np, fallback_x, fallback_y, reach,
+ *               ext) -> (lo, hi, n, foreign, preview)
  *
  * One sample of the preview path of RobotSide.sense in one call: PreviewSensor.measure's
  * check, noise draw and ray fan (ray_fan.h, the same rayTestBatch call), then
  * PreviewEstimator.update on its hits (edge_points, then sorted_errors), with the tangent
- * t = (-ny, nx). fan: (ray_test, h, z, mask, client, body, normal, noise_std), ``normal`` the
+ * t = (-ny, nx), the trail kept within ``reach`` of the roller centre and the ends extended by
+ * ``ext`` (the estimator's _reach and _extension, m). fan: (ray_test, h, z, mask, client, body, normal, noise_std), ``normal`` the
  * sensor's rng.normal (called as normal(0.0, noise_std, Np + 1)) or None for no noise;
  * state: (buf, max_trail, out, radius, Kt, min_behind, min_ahead, hypot, fused, mode,
  * max_rows), the estimator's trail buffer and edge array (as preview_edge's) and the
@@ -467,15 +468,15 @@ done:
 static PyObject *sense_preview(PyObject *self, PyObject *args)
 {
     PyObject *ray_test, *normal, *buf_o, *out_o, *hypot;
-    double h, z, std, radius, Kt, d[10], px, py, nx, ny, spacing, fx, fy;
+    double h, z, std, radius, Kt, d[10], px, py, nx, ny, spacing, fx, fy, reach;
     long mask, client, body;
     Py_ssize_t max_trail, max_rows, lo, hi, Np;
     int fused, mode;
     (void)self;
-    if (!PyArg_ParseTuple(args, "(OddlllOd)(OnOddddOpin)nndddddndd", &ray_test, &h, &z, &mask,
+    if (!PyArg_ParseTuple(args, "(OddlllOd)(OnOddddOpin)nndddddndddd", &ray_test, &h, &z, &mask,
                           &client, &body, &normal, &std, &buf_o, &max_trail, &out_o, &radius,
                           &Kt, &d[8], &d[9], &hypot, &fused, &mode, &max_rows, &lo, &hi, &px,
-                          &py, &nx, &ny, &spacing, &Np, &fx, &fy))
+                          &py, &nx, &ny, &spacing, &Np, &fx, &fy, &reach, &d[5]))
         return NULL;
     if (!PyCallable_Check(hypot) || (mode < 0 || mode > 2) || Np < 1) {
         PyErr_SetString(PyExc_ValueError, "sense_preview: hypot must be callable, mode 0, 1 or 2 "
@@ -518,13 +519,12 @@ static PyObject *sense_preview(PyObject *self, PyObject *args)
         goto done;
     double *o = (double *)ov.buf;
     if (edge_points(hypot, (double *)bv.buf, 2 * max_trail, &lo, &hi, max_trail, hits, nh, fx, fy,
-                    px, py, 1.5 * radius + (double)Np * spacing, o, &n) < 0)
+                    px, py, reach, o, &n) < 0)
         goto done;
     int r = 0;
     if (n <= max_rows) {
-        /* _native_errors' arguments: tcp, t, spacing, ext, radius, Kt (d[8], d[9] parsed) */
-        d[0] = px; d[1] = py; d[2] = tx; d[3] = ty; d[4] = spacing;
-        d[5] = 2.0 * radius + (double)Np * spacing; d[6] = radius; d[7] = Kt;
+        /* _native_errors' arguments: tcp, t, spacing, radius, Kt (ext, d[8], d[9] parsed) */
+        d[0] = px; d[1] = py; d[2] = tx; d[3] = ty; d[4] = spacing; d[6] = radius; d[7] = Kt;
         r = sorted_errors(fused, mode, hypot, o, n, p, Np, NULL, d);
         if (r < 0) {
             if (!PyErr_Occurred()) PyErr_NoMemory();
@@ -565,7 +565,8 @@ static PyObject *complex_mul(PyObject *self, PyObject *args)
 
 static PyMethodDef methods[] = {
     {"sense_preview", sense_preview, METH_VARARGS,
-     "sense_preview(fan, state, lo, hi, px, py, nx, ny, spacing, Np, fallback_x, fallback_y) -> "
+     "sense_preview(fan, state, lo, hi, px, py, nx, ny, spacing, Np, fallback_x, fallback_y, "
+     "reach, ext) -> "
      "(lo, hi, n, foreign, preview): the preview sensor's fan and the estimator's update in one "
      "call (the same rayTestBatch call and numbers; preview None: the numpy path decides)."},
     {"preview_edge", preview_edge, METH_VARARGS,
