@@ -1,6 +1,6 @@
 """A sample's physics sub-steps in one C call (issue 16): servo, contact law, ``stepSimulation``.
 
-:meth:`bullet_scene.scene.Scene._run_substeps` runs, per physics step, the arm controller's
+:meth:`bullet_scene.scene.SubSteps.run` runs, per physics step, the arm controller's
 ``substep``, the contact's ``apply`` and pybullet's ``stepSimulation`` — 28 times a sample,
 each step coming back to Python three times. :func:`native_substeps` gives the same loop in C
 (:mod:`bullet_scene._native.substeps`, built by ``pip install`` with the servo): the physical
@@ -132,7 +132,8 @@ def native_contact_force(contact: Any, x: float, y: float, vx: float,
 
 
 def _servo_args(ctrl: PhysicalArmController) -> tuple:
-    """What :meth:`PhysicalArmController.substep` reads, for the C loop (once a sample)."""
+    """What :meth:`PhysicalArmController.substep` reads, for the C loop (its constants are
+    parsed once per :class:`CompiledLoop`; :func:`native_contact_force` passes it each call)."""
     robot = ctrl.robot
     pb = robot.pb
     return (pb.getJointStates, pb.setJointMotorControlArray, robot.body, ctrl._joints,
@@ -141,7 +142,8 @@ def _servo_args(ctrl: PhysicalArmController) -> tuple:
 
 
 def _contact_args(contact: BulletContact) -> tuple:
-    """What :meth:`BulletContact.apply` and :meth:`EdgeContact.forces` read (once a sample)."""
+    """What :meth:`BulletContact.apply` and :meth:`EdgeContact.forces` read (parsed once per
+    :class:`CompiledLoop`; :func:`native_contact_force` passes it each call)."""
     model = contact.model
     pb = contact._pb
 

@@ -306,7 +306,7 @@ class Scene:
         self.contact.enabled = False
         for _ in range(max(1, int(settle_samples))):
             self.controller.set_setpoint(xyz)
-            self._run_substeps()
+            self.substeps.run(self._substeps)
         self.force_sensor.tare()
         self.contact.enabled = True
         self._sample = 0
@@ -334,9 +334,6 @@ class Scene:
                 and native_setpoint(ctrl, xy, self.tcp_height)):
             return
         ctrl.set_setpoint(self._xyz(xy))
-
-    def _run_substeps(self) -> None:
-        self.substeps.run(self._substeps)
 
     def advance_sample(self) -> None:
         """Run one sample ``T`` of physics: controller sub-steps, contact force every sub-step."""
