@@ -64,7 +64,8 @@ def sweep_speedup(runs: int, duration: float, repeats: int = 1, arm: str = "phys
     alternation, of a task that is pure-Python arithmetic (``runs`` tasks of :data:`_LOOP`
     iterations): the ceiling these cores give two CPU-bound processes (2.0 on two idle, unshared
     cores; less where the host shares them or lowers the clock under load).
-    ``sweep_speedup_vs_machine`` is the sweep's speed-up over that ceiling.
+    ``sweep_speedup_vs_machine`` is the sweep's speed-up over that ceiling;
+    ``machine_N_worker_s`` the best wall time of that task with N workers.
     """
     from cosim.pool import Pool
 
@@ -99,6 +100,7 @@ def sweep_speedup(runs: int, duration: float, repeats: int = 1, arm: str = "phys
         out[f"sweep_{workers}_worker_cpu_s"] = cpu
         out[f"sweep_{workers}_worker_cpu_share"] = cpu / (workers * wall)
     out["sweep_speedup_2_workers"] = out["sweep_1_worker_s"] / out["sweep_2_worker_s"]
+    out["machine_1_worker_s"], out["machine_2_worker_s"] = ceiling[1], ceiling[2]
     out["machine_speedup_2_workers"] = ceiling[1] / ceiling[2]
     out["sweep_speedup_vs_machine"] = out["sweep_speedup_2_workers"] / out["machine_speedup_2_workers"]
     out["sweep_runs"] = runs
